@@ -1,0 +1,2 @@
+//! Levenberg–Marquardt on manifolds with a Schur complement, faer Cholesky, covariance and
+//! observability. Knows factors and variables, not sensors.

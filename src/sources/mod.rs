@@ -1,0 +1,10 @@
+//! Sensor data sources: streaming decoders and encoders for event streams (EVT3, EVT2, DAT,
+//! AEDAT4, ECD text, ROS 2 EventPacket) and point clouds (PCD, PLY, KITTI, PointCloud2).
+//! Decoders never trust their input: every length is checked before it sizes an allocation,
+//! and every error names the file and the byte offset. This module knows nothing of calibration.
+
+pub mod error;
+pub mod events;
+
+pub use error::{DecodeError, SourceError};
+pub use events::{EventChunk, TriggerEvent};
