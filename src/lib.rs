@@ -19,6 +19,7 @@ pub mod config;
 pub mod events;
 pub mod geometry;
 pub mod graph;
+pub mod init;
 pub mod sim;
 pub mod solve;
 pub mod sources;

@@ -1,0 +1,10 @@
+//! Initialisers: closed-form and convex estimates that need no initial guess.
+//!
+//! Each initialiser has a bounded cost (no open-ended iteration) and reports how much it can be
+//! trusted — the lidar–camera SDP returns a certificate of global optimality.
+
+pub mod lidar_camera_sdp;
+pub mod pose_terms;
+
+pub use lidar_camera_sdp::{Certificate, CertificateStatus, SdpInitError, SdpPose, solve_pose_sdp};
+pub use pose_terms::PoseTerms;
