@@ -204,6 +204,21 @@ pub fn solve_pose_sdp(terms: &PoseTerms) -> Result<SdpPose, SdpInitError> {
     })
 }
 
+/// Local minimisation of the same cost from a given rotation (Levenberg–Marquardt on SO(3),
+/// translation eliminated): what a guess-based method finds. Used to check the certificate
+/// against many restarts, and as the refinement step of [`solve_pose_sdp`].
+///
+/// Returns `(R, t, cost)`.
+pub fn local_pose_search(
+    terms: &PoseTerms,
+    start: Rotation3<f64>,
+) -> Result<(Rotation3<f64>, Vector3<f64>, f64), SdpInitError> {
+    let reduced = ReducedProblem::new(terms)?;
+    let r = refine_rotation(&reduced.q, start);
+    let t = reduced.translation(&r);
+    Ok((r, t, terms.cost(&r, &t)))
+}
+
 /// The translation-eliminated problem `f(R) = yᵀ Q y`.
 struct ReducedProblem {
     q: SMatrix<f64, N, N>,
@@ -476,93 +491,26 @@ fn solve_relaxation(q: &SMatrix<f64, N, N>) -> Result<RelaxationSolution, SdpIni
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+    use crate::testing::box_registration::{BoxScene, random_extrinsic};
+    use crate::testing::rng::SplitMix64 as Rng;
+    use nalgebra::{Isometry3, UnitQuaternion};
 
-    /// SplitMix64: a tiny deterministic generator for test scenes.
-    struct Rng(u64);
-    impl Rng {
-        fn next_u64(&mut self) -> u64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
-        }
-        fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-            lo + (hi - lo) * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
-        }
-        fn normal(&mut self) -> f64 {
-            let u1 = self.uniform(f64::EPSILON, 1.0);
-            let u2 = self.uniform(0.0, 1.0);
-            (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-        }
-        fn rotation(&mut self, max_angle: f64) -> UnitQuaternion<f64> {
-            let axis = Vector3::new(self.normal(), self.normal(), self.normal()).normalize();
-            UnitQuaternion::from_scaled_axis(axis * self.uniform(0.0, max_angle))
-        }
-    }
-
-    /// A 0.6 x 0.4 x 0.3 m box seen at `views` poses 1.5–3 m in front of the camera; lidar
-    /// points on its three faces that face the camera, with Gaussian noise of `sigma` metres.
     fn box_scene(
         rng: &mut Rng,
         t_lidar_cam: &Isometry3<f64>,
         views: usize,
         sigma: f64,
     ) -> PoseTerms {
-        let size = Vector3::new(0.6, 0.4, 0.3);
-        let mut terms = PoseTerms::new();
-        for _ in 0..views {
-            let t_cam_target = Isometry3::from_parts(
-                Translation3::new(
-                    rng.uniform(-0.5, 0.5),
-                    rng.uniform(-0.3, 0.3),
-                    rng.uniform(1.5, 3.0),
-                ),
-                rng.rotation(std::f64::consts::PI),
-            );
-            for axis in 0..3 {
-                for side in [-0.5, 0.5] {
-                    // Face with outward normal ±e_axis (target frame), centred on the box.
-                    let n_t = Vector3::ith(axis, side * 2.0);
-                    let n_c = t_cam_target.rotation * n_t;
-                    let centre_c =
-                        t_cam_target * nalgebra::Point3::from(n_t.component_mul(&size) * 0.5);
-                    if n_c.dot(&centre_c.coords) >= 0.0 {
-                        continue; // faces away from the sensors
-                    }
-                    let d_c = -n_c.dot(&centre_c.coords);
-                    for _ in 0..40 {
-                        let mut p_t = n_t.component_mul(&size) * 0.5;
-                        for other in (0..3).filter(|&o| o != axis) {
-                            p_t[other] = rng.uniform(-0.5, 0.5) * size[other];
-                        }
-                        let p_c = t_cam_target * nalgebra::Point3::from(p_t);
-                        let noise = Vector3::new(rng.normal(), rng.normal(), rng.normal()) * sigma;
-                        let p_l = t_lidar_cam * p_c + noise;
-                        terms.add_point_to_plane(
-                            &p_l.coords,
-                            &n_c,
-                            d_c,
-                            1.0 / (sigma * sigma).max(1e-6),
-                        );
-                    }
-                }
-            }
-        }
-        terms
+        let scene = BoxScene {
+            views,
+            sigma_m: sigma,
+            ..BoxScene::default()
+        };
+        scene.terms(rng, &t_lidar_cam.inverse())
     }
 
     fn truth(rng: &mut Rng) -> Isometry3<f64> {
-        // T_cam_lidar: anywhere in orientation, up to 1 m away.
-        Isometry3::from_parts(
-            Translation3::new(
-                rng.uniform(-1.0, 1.0),
-                rng.uniform(-1.0, 1.0),
-                rng.uniform(-1.0, 1.0),
-            ),
-            rng.rotation(std::f64::consts::PI),
-        )
+        random_extrinsic(rng)
     }
 
     #[test]
@@ -625,12 +573,10 @@ mod tests {
                 "error {err:?} has Mahalanobis² {mahalanobis2}"
             );
             // The best of 20 local searches from random rotations is no better.
-            let reduced = ReducedProblem::new(&terms).unwrap();
             let best_local = (0..20)
                 .map(|_| {
                     let start = Rotation3::from(rng.rotation(std::f64::consts::PI));
-                    let r = refine_rotation(&reduced.q, start);
-                    terms.cost(&r, &reduced.translation(&r))
+                    local_pose_search(&terms, start).unwrap().2
                 })
                 .fold(f64::INFINITY, f64::min);
             assert!(
@@ -644,6 +590,37 @@ mod tests {
             }
         }
         assert!(certified >= trials - 1, "certified {certified}/{trials}");
+    }
+
+    #[test]
+    fn faces_and_edges_together_are_certified_and_accurate() {
+        let mut rng = Rng(23);
+        let t_cam_lidar = truth(&mut rng);
+        let scene = BoxScene {
+            views: 10,
+            points_per_face: 30,
+            points_per_edge: 20,
+            sigma_m: 0.01,
+            ..BoxScene::default()
+        };
+        let terms = scene.terms(&mut rng, &t_cam_lidar);
+        assert!(terms.line_terms() > 0 && terms.plane_terms() > 0);
+        let pose = solve_pose_sdp(&terms).unwrap();
+        assert_eq!(
+            pose.certificate.status,
+            CertificateStatus::CertifiedGlobalOptimum,
+            "{}",
+            pose.certificate
+        );
+        let true_r = t_cam_lidar.rotation.to_rotation_matrix();
+        let true_cost = terms.cost(&true_r, &t_cam_lidar.translation.vector);
+        assert!(pose.cost <= true_cost * (1.0 + 1e-9));
+        let r_err = (UnitQuaternion::from_rotation_matrix(&pose.rotation).inverse()
+            * t_cam_lidar.rotation)
+            .angle()
+            .to_degrees();
+        // 1 cm noise, ~1000 points: the Cramér–Rao σ is below 0.1° (see the noisy test).
+        assert!(r_err < 0.3, "rotation error {r_err}°");
     }
 
     #[test]

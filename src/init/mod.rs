@@ -6,5 +6,7 @@
 pub mod lidar_camera_sdp;
 pub mod pose_terms;
 
-pub use lidar_camera_sdp::{Certificate, CertificateStatus, SdpInitError, SdpPose, solve_pose_sdp};
+pub use lidar_camera_sdp::{
+    Certificate, CertificateStatus, SdpInitError, SdpPose, local_pose_search, solve_pose_sdp,
+};
 pub use pose_terms::PoseTerms;

@@ -34,3 +34,6 @@ pub fn data_dir() -> Option<PathBuf> {
 pub fn data_file(rel: &str) -> Option<PathBuf> {
     data_dir().map(|d| d.join(rel))
 }
+
+pub mod box_registration;
+pub mod rng;
