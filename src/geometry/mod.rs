@@ -1,8 +1,17 @@
 //! Geometry: SO3/SE3 manifolds, Plücker lines, camera models with Jacobians.
 //!
 //! Everything here is small, fixed-size (nalgebra) and allocation-free in hot loops.
+//! Conventions: `T_a_b` maps points from frame b into frame a; perturbations are on the right,
+//! `T ⊕ ξ = T · exp(ξ)` with `ξ = [ρ; φ]` (translation first).
 
 pub mod camera;
+pub mod lie_group;
 pub mod manifold;
+pub mod se3;
+pub mod so3;
+pub mod test_support;
 
+pub use lie_group::LieGroup;
 pub use manifold::Manifold;
+pub use se3::SE3;
+pub use so3::{SO3, hat, vee};
