@@ -5,6 +5,9 @@
 
 pub mod error;
 pub mod events;
+pub mod pcd; // PCD reader: ascii, binary, binary_compressed (LZF)
+pub mod pcd_writer; // PCD binary writer
+pub mod pointcloud; // the one point-cloud type (struct-of-arrays, named optional fields)
 
 pub use error::{DecodeError, SourceError};
 pub use events::{EventChunk, TriggerEvent};
