@@ -2,6 +2,10 @@
 //!
 //! Exit codes: 0 success, 1 invalid rig or data, 2 usage or I/O error.
 
+mod diff;
+mod export;
+
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -15,7 +19,45 @@ struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-enum Command {}
+enum Command {
+    /// Export a calibration for Kalibr, OpenCV or ROS.
+    ///
+    /// Formats: `kalibr` (camchain.yaml), `opencv` (FileStorage YAML with stereo R, T),
+    /// `ros` (one camera_info YAML per camera; --out is a directory), `tf` (ROS 2 launch XML of
+    /// static transforms T_reference_sensor), `json`. Without --out the export goes to
+    /// standard output. Exit codes: 0 written, 1 invalid calib file or a value the format
+    /// cannot hold (e.g. k3 for Kalibr), 2 usage or I/O error.
+    Export {
+        /// The calibrated rig file (`<stem>.calib.toml`).
+        calib: PathBuf,
+        /// kalibr, opencv, ros, tf or json.
+        #[arg(long, short)]
+        format: String,
+        /// Output file (or directory, for `ros`).
+        #[arg(long, short)]
+        out: Option<PathBuf>,
+    },
+    /// Compare two calibrations: rotation, translation and intrinsics deltas, also in sigma.
+    ///
+    /// Exit codes: 0 compared (and within --fail-above-sigma), 1 a difference above
+    /// --fail-above-sigma or an invalid calib file, 2 usage or I/O error. As a git diff
+    /// driver: `git config diff.rigcal.command 'rigcal diff --git'` and
+    /// `*.calib.toml diff=rigcal` in .gitattributes.
+    Diff {
+        /// A and B (or, with --git, the 7 arguments git passes).
+        #[arg(required = true, num_args = 2..=7)]
+        files: Vec<PathBuf>,
+        /// Exit 1 when any difference exceeds N combined sigma.
+        #[arg(long, value_name = "N")]
+        fail_above_sigma: Option<f64>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Git external-diff mode (always exits 0).
+        #[arg(long)]
+        git: bool,
+    },
+}
 
 /// Parses the command line and runs the command.
 pub fn run() -> ExitCode {
@@ -27,5 +69,13 @@ pub fn run() -> ExitCode {
             return ExitCode::from(code);
         }
     };
-    match cli.command {}
+    match cli.command {
+        Command::Export { calib, format, out } => export::run(&calib, &format, out.as_ref()),
+        Command::Diff {
+            files,
+            fail_above_sigma,
+            json,
+            git,
+        } => diff::run(&files, fail_above_sigma, json, git),
+    }
 }

@@ -37,3 +37,4 @@ pub fn data_file(rel: &str) -> Option<PathBuf> {
 
 pub mod box_registration;
 pub mod rng;
+pub mod sample_calib;
