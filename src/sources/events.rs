@@ -2,6 +2,10 @@
 //!
 //! Events arrive in chunks, struct-of-arrays, so that later stages can vectorise over one
 //! field at a time. Timestamps are `i64` nanoseconds; pixels follow the OpenCV convention.
+//!
+//! [`EventStream`] is what every file reader implements; [`open_event_file`] sniffs the format.
+
+use super::SourceError;
 
 /// One external-trigger event (Prophesee EXT_TRIGGER, DAVIS special events).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -70,4 +74,139 @@ impl EventChunk {
         self.polarity.clear();
         self.triggers.clear();
     }
+}
+
+/// Largest number of change-detection events an [`EventStream`] puts in one chunk.
+///
+/// Chunks stay bounded so that streaming a multi-gigabyte recording keeps memory flat
+/// (≤ 1 M events ≈ 13 MB per chunk).
+pub const MAX_CHUNK_EVENTS: usize = 1 << 20;
+
+/// Sensor size in pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Resolution {
+    /// Number of columns; valid `x` are `0..width`.
+    pub width: u16,
+    /// Number of rows; valid `y` are `0..height`.
+    pub height: u16,
+}
+
+impl std::fmt::Display for Resolution {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}x{}", self.width, self.height)
+    }
+}
+
+/// The on-disk format of an event recording.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum EventFormat {
+    /// Prophesee `.raw` with EVT 3.0 body (16-bit vectorised words).
+    Evt3,
+    /// Prophesee `.raw` with EVT 2.0 body (32-bit words).
+    Evt2,
+    /// Prophesee / Chronocam `.dat` (8-byte records).
+    Dat,
+    /// iniVation AEDAT 4.0 (FlatBuffer packets, LZ4 or zstd).
+    Aedat4,
+    /// Event Camera Dataset text, one `t x y p` line per event, `t` in seconds.
+    EcdText,
+}
+
+impl std::fmt::Display for EventFormat {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            EventFormat::Evt3 => "Prophesee RAW EVT 3.0",
+            EventFormat::Evt2 => "Prophesee RAW EVT 2.0",
+            EventFormat::Dat => "Prophesee DAT",
+            EventFormat::Aedat4 => "iniVation AEDAT 4.0",
+            EventFormat::EcdText => "Event Camera Dataset text",
+        })
+    }
+}
+
+/// A recording of events read chunk by chunk, with seeking.
+///
+/// Every reader in [`crate::sources`] implements it; [`open_event_file`] picks the reader from
+/// the file's content. Chunks hold at most [`MAX_CHUNK_EVENTS`] events and come in file order;
+/// an empty chunk is never returned (`Ok(None)` marks the end).
+pub trait EventStream: Send {
+    /// The format of the underlying file.
+    fn format(&self) -> EventFormat;
+
+    /// The sensor resolution, when the file states it (`.raw` headers, AEDAT4 stream info,
+    /// `.dat` geometry lines). Event Camera Dataset text carries none.
+    fn resolution(&self) -> Option<Resolution>;
+
+    /// The next chunk of events, or `None` at the end of the recording.
+    fn next_chunk(&mut self) -> Result<Option<EventChunk>, SourceError>;
+
+    /// Positions the stream so that the next chunk starts at the first event (in file order)
+    /// with `t_ns ≥ t`. Triggers before that event are dropped as well.
+    ///
+    /// Readers keep an index of decoder states taken at block boundaries while they read, so a
+    /// seek to a time already passed costs one block of decoding; a seek beyond the indexed
+    /// part decodes forward from the last indexed block (it never restarts from the file start).
+    fn seek(&mut self, t_ns: i64) -> Result<(), SourceError>;
+}
+
+/// Opens an event recording, choosing the reader from the file's first bytes (and, for `%`
+/// headers, the `.dat` / `.raw` extension and header keys).
+///
+/// | first bytes | format |
+/// | --- | --- |
+/// | `#!AER-DAT4.0` | AEDAT 4.0 |
+/// | `%` header with `evt`, `format`, `geometry` or `plugin_name` keys, or `.raw` | `.raw`, EVT 3.0 or 2.0 by header |
+/// | `%` header otherwise, or `.dat` | DAT |
+/// | a `t x y p` line of numbers | Event Camera Dataset text |
+pub fn open_event_file(
+    path: impl AsRef<std::path::Path>,
+) -> Result<Box<dyn EventStream>, SourceError> {
+    let path = path.as_ref();
+    let mut head = [0u8; 4096];
+    let n = {
+        let mut f = std::fs::File::open(path).map_err(|e| SourceError::io(path, e))?;
+        read_full(&mut f, &mut head).map_err(|e| SourceError::io(path, e))?
+    };
+    let head = &head[..n];
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    if head.first() == Some(&b'%') || ext.as_deref() == Some("raw") || ext.as_deref() == Some("dat")
+    {
+        let is_raw = match ext.as_deref() {
+            Some("raw") => true,
+            Some("dat") => false,
+            _ => super::raw_header::looks_like_raw_header(head),
+        };
+        return if is_raw {
+            Ok(Box::new(super::raw_file::RawFileReader::open(path)?))
+        } else {
+            Ok(Box::new(super::dat::DatReader::open(path)?))
+        };
+    }
+    if super::ecd_text::looks_like_ecd_text(head) {
+        return Ok(Box::new(super::ecd_text::EcdTextReader::open(path)?));
+    }
+    Err(SourceError::Unsupported {
+        path: path.to_path_buf(),
+        what: "event file format: expected a Prophesee .raw (EVT 2.0/3.0) or .dat, an AEDAT 4.0 \
+               file (#!AER-DAT4.0) or Event Camera Dataset text (`t x y p` lines)"
+            .into(),
+    })
+}
+
+/// Reads into `buf` until it is full or the reader ends; returns the number of bytes read.
+pub(crate) fn read_full(r: &mut impl std::io::Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut n = 0;
+    while n < buf.len() {
+        match r.read(&mut buf[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(n)
 }

@@ -3,8 +3,18 @@
 //! Decoders never trust their input: every length is checked before it sizes an allocation,
 //! and every error names the file and the byte offset. This module knows nothing of calibration.
 
+pub mod dat;
+pub mod ecd_text;
 pub mod error;
 pub mod events;
+pub mod evt2;
+pub mod evt3;
+pub mod raw_file;
+pub mod raw_header;
+mod seek_index;
 
 pub use error::{DecodeError, SourceError};
-pub use events::{EventChunk, TriggerEvent};
+pub use events::{
+    EventChunk, EventFormat, EventStream, MAX_CHUNK_EVENTS, Resolution, TriggerEvent,
+    open_event_file,
+};

@@ -1,0 +1,162 @@
+//! Prophesee `.raw` files: the `%` header, then an EVT 3.0 or EVT 2.0 body, read in blocks.
+//!
+//! The reader never holds more than one block of the body (160 KiB of EVT 3.0, at most
+//! 983 040 events even if every word were a full VECT_12; 1 MiB of EVT 2.0) plus the chunk
+//! decoded from it. Seeking goes through [`IndexedStream`]: the decoder state is saved at
+//! every block boundary, so returning to a time already read costs one block.
+//!
+//! The header is checked against the body: coordinates beyond the stated geometry, or words
+//! of the other encoding, are errors with the absolute byte offset of the offending word.
+
+use std::fs::File;
+use std::io::{Seek, SeekFrom};
+use std::path::{Path, PathBuf};
+
+use super::SourceError;
+use super::events::{EventChunk, EventFormat, EventStream, Resolution, read_full};
+use super::evt2::Evt2Decoder;
+use super::evt3::Evt3Decoder;
+use super::raw_header::{MAX_HEADER_BYTES, RawHeader, parse_raw_header};
+use super::seek_index::{BlockSource, IndexedStream};
+
+/// EVT 3.0 bytes per block: 81 920 words, ≤ 12 events each, stays under
+/// [`MAX_CHUNK_EVENTS`](super::events::MAX_CHUNK_EVENTS).
+const EVT3_BLOCK_BYTES: usize = 160 << 10;
+/// EVT 2.0 bytes per block (262 144 words).
+const EVT2_BLOCK_BYTES: usize = 1 << 20;
+
+/// The body decoder of either encoding.
+#[derive(Clone, Debug)]
+enum BodyDecoder {
+    Evt3(Evt3Decoder),
+    Evt2(Evt2Decoder),
+}
+
+struct RawSource {
+    path: PathBuf,
+    file: File,
+    header: RawHeader,
+    len: u64,
+    position: u64,
+    decoder: BodyDecoder,
+    buf: Vec<u8>,
+}
+
+impl BlockSource for RawSource {
+    type State = BodyDecoder;
+
+    fn format(&self) -> EventFormat {
+        self.header.format
+    }
+
+    fn resolution(&self) -> Option<Resolution> {
+        Some(self.header.resolution)
+    }
+
+    fn position(&self) -> u64 {
+        self.position
+    }
+
+    fn state(&self) -> BodyDecoder {
+        self.decoder.clone()
+    }
+
+    fn restore(&mut self, position: u64, state: &BodyDecoder) -> Result<(), SourceError> {
+        self.position = position;
+        self.decoder = state.clone();
+        Ok(())
+    }
+
+    fn decode_block(&mut self, out: &mut EventChunk) -> Result<bool, SourceError> {
+        if self.position >= self.len {
+            return Ok(false);
+        }
+        let block = match self.decoder {
+            BodyDecoder::Evt3(_) => EVT3_BLOCK_BYTES,
+            BodyDecoder::Evt2(_) => EVT2_BLOCK_BYTES,
+        };
+        let want = (self.len - self.position).min(block as u64) as usize;
+        self.buf.resize(want, 0);
+        self.file
+            .seek(SeekFrom::Start(self.position))
+            .map_err(|e| SourceError::io(&self.path, e))?;
+        let n =
+            read_full(&mut self.file, &mut self.buf).map_err(|e| SourceError::io(&self.path, e))?;
+        if n == 0 {
+            return Ok(false);
+        }
+        let bytes = &self.buf[..n];
+        let r = match &mut self.decoder {
+            BodyDecoder::Evt3(d) => d.decode(bytes, out),
+            BodyDecoder::Evt2(d) => d.decode(bytes, out),
+        };
+        r.map_err(|e| SourceError::corrupt(&self.path, self.position, e))?;
+        self.position += n as u64;
+        Ok(true)
+    }
+}
+
+/// Streaming reader of a Prophesee `.raw` file (EVT 3.0 or EVT 2.0), with seeking.
+pub struct RawFileReader {
+    inner: IndexedStream<RawSource>,
+}
+
+impl RawFileReader {
+    /// Opens `path` and parses its header; the body is decoded chunk by chunk.
+    pub fn open(path: impl AsRef<Path>) -> Result<Self, SourceError> {
+        let path = path.as_ref().to_path_buf();
+        let mut file = File::open(&path).map_err(|e| SourceError::io(&path, e))?;
+        let len = file
+            .metadata()
+            .map_err(|e| SourceError::io(&path, e))?
+            .len();
+        let mut head = vec![0u8; (len as usize).min(MAX_HEADER_BYTES + 1)];
+        let n = read_full(&mut file, &mut head).map_err(|e| SourceError::io(&path, e))?;
+        head.truncate(n);
+        let header = parse_raw_header(&head).map_err(|e| SourceError::corrupt(&path, 0, e))?;
+        let Resolution { width, height } = header.resolution;
+        let decoder = match header.format {
+            EventFormat::Evt2 => BodyDecoder::Evt2(Evt2Decoder::new(width, height)),
+            _ => BodyDecoder::Evt3(Evt3Decoder::new(width, height)),
+        };
+        Ok(RawFileReader {
+            inner: IndexedStream::new(RawSource {
+                path,
+                file,
+                position: header.body_offset,
+                header,
+                len,
+                decoder,
+                buf: Vec::new(),
+            }),
+        })
+    }
+
+    /// The parsed header.
+    pub fn header(&self) -> &RawHeader {
+        &self.inner.source().header
+    }
+
+    /// The file being read.
+    pub fn path(&self) -> &Path {
+        &self.inner.source().path
+    }
+}
+
+impl EventStream for RawFileReader {
+    fn format(&self) -> EventFormat {
+        self.inner.format()
+    }
+
+    fn resolution(&self) -> Option<Resolution> {
+        self.inner.resolution()
+    }
+
+    fn next_chunk(&mut self) -> Result<Option<EventChunk>, SourceError> {
+        self.inner.next_chunk()
+    }
+
+    fn seek(&mut self, t_ns: i64) -> Result<(), SourceError> {
+        self.inner.seek(t_ns)
+    }
+}
