@@ -180,6 +180,7 @@ fn seek_gives_the_tail_of_the_full_decode() {
         "expelliarmus_evt/evt3_sample.raw",
         "expelliarmus_evt/evt2_sample.raw",
         "tonic_aedat4/sample_ncars.dat",
+        "tonic_aedat4/sample.aedat4",
         "ecd_rotation_slices_tubrip/boxes_rotation/events.txt",
     ] {
         let Some(path) = data_file(rel) else {
@@ -203,4 +204,42 @@ fn seek_gives_the_tail_of_the_full_decode() {
             assert_eq!(tail.x[..], full.x[k..], "{rel} frac {frac}");
         }
     }
+}
+
+#[test]
+fn aedat4_matches_counts_and_time_range() {
+    let Some(path) = data_file("tonic_aedat4/sample.aedat4") else {
+        return;
+    };
+    let mut r = rigcal::sources::aedat4::Aedat4Reader::open(&path).unwrap();
+    assert_eq!(r.format(), EventFormat::Aedat4);
+    assert_eq!(
+        r.resolution(),
+        Some(Resolution {
+            width: 320,
+            height: 240
+        })
+    );
+    assert_eq!(
+        r.header().compression,
+        rigcal::sources::aedat4::Compression::Lz4
+    );
+    let all = read_all(&mut r);
+    assert_eq!(all.len(), 111_954);
+    let c = r.counts();
+    assert_eq!((c.event_packets, c.imu_samples, c.triggers), (59, 475, 0));
+    assert_eq!(all.t_ns.iter().min(), Some(&1_605_537_493_718_345_000));
+    assert_eq!(all.t_ns.iter().max(), Some(&1_605_537_494_308_262_000));
+    // Seeking back must not count packets twice.
+    r.seek(all.t_ns[all.len() / 2]).unwrap();
+    let tail = read_all(&mut r);
+    assert_eq!(
+        tail.t_ns[..],
+        all.t_ns[all
+            .t_ns
+            .iter()
+            .position(|&t| t >= all.t_ns[all.len() / 2])
+            .unwrap()..]
+    );
+    assert_eq!(r.counts(), c);
 }

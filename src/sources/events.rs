@@ -169,6 +169,9 @@ pub fn open_event_file(
         read_full(&mut f, &mut head).map_err(|e| SourceError::io(path, e))?
     };
     let head = &head[..n];
+    if head.starts_with(super::aedat4::AEDAT4_MAGIC) {
+        return Ok(Box::new(super::aedat4::Aedat4Reader::open(path)?));
+    }
     let ext = path
         .extension()
         .and_then(|e| e.to_str())

@@ -3,6 +3,7 @@
 //! Decoders never trust their input: every length is checked before it sizes an allocation,
 //! and every error names the file and the byte offset. This module knows nothing of calibration.
 
+pub mod aedat4;
 pub mod dat;
 pub mod ecd_text;
 pub mod error;
