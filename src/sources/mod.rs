@@ -10,9 +10,11 @@ pub mod error;
 pub mod events;
 pub mod evt2;
 pub mod evt3;
+pub mod evt3_writer;
 pub mod raw_file;
 pub mod raw_header;
 mod seek_index;
+pub mod synthetic_events;
 
 pub use error::{DecodeError, SourceError};
 pub use events::{

@@ -160,3 +160,104 @@ impl EventStream for RawFileReader {
         self.inner.seek(t_ns)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sources::evt3_writer::RawFileWriter;
+    use crate::sources::synthetic_events::MovingEdge;
+
+    fn drain(s: &mut dyn EventStream) -> EventChunk {
+        let mut all = EventChunk::default();
+        while let Some(c) = s.next_chunk().unwrap() {
+            all.x.extend_from_slice(&c.x);
+            all.t_ns.extend_from_slice(&c.t_ns);
+        }
+        all
+    }
+
+    #[test]
+    fn written_file_reads_back_across_blocks_and_seeks() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("edge.raw");
+        let r = Resolution {
+            width: 640,
+            height: 480,
+        };
+        let mut w = RawFileWriter::create(&path, r).unwrap();
+        let mut edge = MovingEdge::new(r, 16_700_000, 3); // starts just before a 24-bit wrap
+        let mut expected = EventChunk::default();
+        for _ in 0..6 {
+            let mut c = EventChunk::default();
+            edge.fill(250_000, &mut c);
+            w.write_chunk(&c).unwrap();
+            expected.x.extend_from_slice(&c.x);
+            expected.t_ns.extend_from_slice(&c.t_ns);
+        }
+        w.finish().unwrap();
+        let mut s = RawFileReader::open(&path).unwrap();
+        assert_eq!(s.resolution(), Some(r));
+        assert_eq!(s.format(), EventFormat::Evt3);
+        let all = drain(&mut s);
+        assert!(std::fs::metadata(&path).unwrap().len() > 4 * EVT3_BLOCK_BYTES as u64);
+        assert_eq!(all.t_ns, expected.t_ns);
+        assert_eq!(all.x, expected.x);
+        let (t0, t1) = (all.t_ns[0], *all.t_ns.last().unwrap());
+        for frac in [0.9, 0.1, 0.55, 0.0, 1.0, 0.3] {
+            let t = t0 + ((t1 - t0) as f64 * frac) as i64;
+            s.seek(t).unwrap();
+            let tail = drain(&mut s);
+            let k = all.t_ns.partition_point(|&ti| ti < t);
+            assert_eq!(tail.t_ns[..], all.t_ns[k..], "frac {frac}");
+            assert_eq!(tail.x[..], all.x[k..], "frac {frac}");
+        }
+        // A fresh reader seeking straight to the middle (index built on the way).
+        let mut s = RawFileReader::open(&path).unwrap();
+        let t = (t0 + t1) / 2;
+        s.seek(t).unwrap();
+        let first = s.next_chunk().unwrap().unwrap();
+        assert_eq!(
+            first.t_ns[0],
+            all.t_ns[all.t_ns.partition_point(|&ti| ti < t)]
+        );
+    }
+
+    #[test]
+    fn header_disagreeing_with_body_is_an_error_with_offset() {
+        let dir = tempfile::tempdir().unwrap();
+        let Some(src) = crate::testing::data_file("expelliarmus_evt/evt2_sample.raw") else {
+            return;
+        };
+        let evt2 = std::fs::read(src).unwrap();
+        let body = parse_raw_header(&evt2).unwrap().body_offset as usize;
+        // EVT 2.0 words under an EVT 3.0 header.
+        let header = "% evt 3.0\n% geometry 640x480\n% end\n";
+        let path = dir.path().join("lying.raw");
+        std::fs::write(&path, [header.as_bytes(), &evt2[body..]].concat()).unwrap();
+        let mut s = RawFileReader::open(&path).unwrap();
+        let e = loop {
+            match s.next_chunk() {
+                Ok(Some(_)) => {}
+                Ok(None) => panic!("EVT 2.0 body decoded as EVT 3.0 without error"),
+                Err(e) => break e,
+            }
+        };
+        let msg = e.to_string();
+        assert!(
+            msg.contains("lying.raw") && msg.contains("at byte"),
+            "{msg}"
+        );
+        match e {
+            SourceError::Corrupt { offset, .. } => assert!(offset >= header.len() as u64),
+            other => panic!("{other}"),
+        }
+        // A geometry smaller than the events.
+        let header = "% evt 2.0\n% geometry 320x240\n% end\n";
+        std::fs::write(&path, [header.as_bytes(), &evt2[body..]].concat()).unwrap();
+        let mut s = RawFileReader::open(&path).unwrap();
+        let e = std::iter::from_fn(|| Some(s.next_chunk()))
+            .find_map(|r| r.err())
+            .unwrap();
+        assert!(e.to_string().contains("outside the 320x240 sensor"), "{e}");
+    }
+}
