@@ -245,6 +245,10 @@ impl EventStream for DatReader {
         self.inner.next_chunk()
     }
 
+    fn read_chunk(&mut self, out: &mut EventChunk) -> Result<bool, SourceError> {
+        self.inner.read_chunk(out)
+    }
+
     fn seek(&mut self, t_ns: i64) -> Result<(), SourceError> {
         self.inner.seek(t_ns)
     }

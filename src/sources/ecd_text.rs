@@ -275,6 +275,10 @@ impl EventStream for EcdTextReader {
         self.inner.next_chunk()
     }
 
+    fn read_chunk(&mut self, out: &mut EventChunk) -> Result<bool, SourceError> {
+        self.inner.read_chunk(out)
+    }
+
     fn seek(&mut self, t_ns: i64) -> Result<(), SourceError> {
         self.inner.seek(t_ns)
     }

@@ -141,6 +141,21 @@ pub trait EventStream: Send {
     /// The next chunk of events, or `None` at the end of the recording.
     fn next_chunk(&mut self) -> Result<Option<EventChunk>, SourceError>;
 
+    /// Like [`next_chunk`](Self::next_chunk), but decodes into `out` (cleared first), reusing
+    /// its allocations; returns `false` at the end. Streaming through this keeps memory flat.
+    fn read_chunk(&mut self, out: &mut EventChunk) -> Result<bool, SourceError> {
+        match self.next_chunk()? {
+            Some(c) => {
+                *out = c;
+                Ok(true)
+            }
+            None => {
+                out.clear();
+                Ok(false)
+            }
+        }
+    }
+
     /// Positions the stream so that the next chunk starts at the first event (in file order)
     /// with `t_ns ≥ t`. Triggers before that event are dropped as well.
     ///

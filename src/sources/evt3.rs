@@ -29,8 +29,31 @@
 //! TIME_HIGH have no time base and are skipped, as OpenEB and `event_camera_codecs` do; their
 //! number is [`Evt3Decoder::skipped_words`].
 
+use std::mem::MaybeUninit;
+
 use super::DecodeError;
 use super::events::{EventChunk, TriggerEvent};
+
+/// Words decoded between two reservations of output capacity.
+const SUB_BLOCK_WORDS: usize = 4096;
+
+/// For each byte value, the positions of its set bits in increasing order (padded with 0).
+const BIT_POSITIONS: [[u8; 8]; 256] = {
+    let mut t = [[0u8; 8]; 256];
+    let mut b = 0;
+    while b < 256 {
+        let (mut k, mut i) = (0, 0);
+        while i < 8 {
+            if b & (1 << i) != 0 {
+                t[b][k] = i as u8;
+                k += 1;
+            }
+            i += 1;
+        }
+        b += 1;
+    }
+    t
+};
 
 /// Largest number of 24-bit time wraps accepted; keeps `t_ns` well inside `i64`
 /// (2²⁸ · 2²⁴ µs ≈ 142 years).
@@ -124,116 +147,182 @@ impl Evt3Decoder {
                 ),
             ));
         }
-        let mut words = bytes.chunks_exact(2).enumerate();
+        let mut first = 0usize;
         if !self.has_time_high {
-            for (i, w) in words.by_ref() {
+            for (i, w) in bytes.chunks_exact(2).enumerate() {
                 let w = u16::from_le_bytes([w[0], w[1]]);
                 if w >> 12 == 0x8 {
                     self.has_time_high = true;
                     self.time_high = w & 0xFFF;
                     self.update_time();
+                    first = i + 1;
                     break;
                 }
                 if matches!(w >> 12, 0x1 | 0x9 | 0xB | 0xC) {
                     return Err(bad_type(i, w));
                 }
                 self.skipped_words += 1;
+                first = i + 1;
             }
         }
-        // Reserve for the common case (about one event per word); pushes grow beyond it.
+        let mut word0 = first;
+        for sub in bytes[2 * first..].chunks(2 * SUB_BLOCK_WORDS) {
+            self.decode_sub_block(sub, word0, out)?;
+            word0 += sub.len() / 2;
+        }
+        Ok(())
+    }
+
+    /// Decodes up to [`SUB_BLOCK_WORDS`] words whose first is word `word0` of the caller's
+    /// buffer.
+    ///
+    /// The hot loop writes into the vectors' spare capacity, reserved beforehand for the
+    /// worst case (12 events per word plus one vector's slack), through fixed-size array
+    /// views: one bounds check per word rather than per event, and vector words store their
+    /// row, time and polarity as straight-line 12-wide writes that the compiler vectorises.
+    /// Columns of a mask come from a table of bit positions per byte. The lengths are set
+    /// once at the end, to the number of slots written in order.
+    fn decode_sub_block(
+        &mut self,
+        bytes: &[u8],
+        word0: usize,
+        out: &mut EventChunk,
+    ) -> Result<(), DecodeError> {
         let n_words = bytes.len() / 2;
-        out.x.reserve(n_words);
-        out.y.reserve(n_words);
-        out.t_ns.reserve(n_words);
-        out.polarity.reserve(n_words);
-        let (width, height) = (self.width as u32, self.height);
-        for (i, w) in words {
+        let slack = n_words * 12 + 32;
+        out.x.reserve(slack);
+        out.y.reserve(slack);
+        out.t_ns.reserve(slack);
+        out.polarity.reserve(slack);
+        let len0 = out.len();
+        let sx = &mut out.x.spare_capacity_mut()[..slack];
+        let sy = &mut out.y.spare_capacity_mut()[..slack];
+        let st = &mut out.t_ns.spare_capacity_mut()[..slack];
+        let sp = &mut out.polarity.spare_capacity_mut()[..slack];
+        let (width, height) = (self.width, self.height);
+        let (mut y, mut base_x, mut polarity, mut t_ns) =
+            (self.y, self.base_x, self.polarity, self.t_ns);
+        let mut k = 0usize;
+        let mut err = None;
+        for (i, w) in bytes.chunks_exact(2).enumerate() {
             let w = u16::from_le_bytes([w[0], w[1]]);
             match w >> 12 {
-                0x0 => self.y = w & 0x7FF,
+                0x0 => y = w & 0x7FF,
                 0x2 => {
                     let x = w & 0x7FF;
-                    if x as u32 >= width || self.y >= height {
-                        return Err(self.out_of_range(i, x as u32));
+                    if x >= width || y >= height {
+                        err = Some(out_of_range(word0 + i, x as u32, y, width, height));
+                        break;
                     }
-                    out.push(x, self.y, self.t_ns, w & 0x800 != 0);
+                    sx[k].write(x);
+                    sy[k].write(y);
+                    st[k].write(t_ns);
+                    sp[k].write(w & 0x800 != 0);
+                    k += 1;
                 }
                 0x3 => {
-                    self.base_x = w & 0x7FF;
-                    self.polarity = w & 0x800 != 0;
+                    base_x = w & 0x7FF;
+                    polarity = w & 0x800 != 0;
                 }
-                0x4 => {
-                    self.vector(i, w & 0xFFF, out)?;
-                    self.base_x = self.base_x.saturating_add(12);
-                }
-                0x5 => {
-                    self.vector(i, w & 0xFF, out)?;
-                    self.base_x = self.base_x.saturating_add(8);
+                kind @ (0x4 | 0x5) => {
+                    let mask = if kind == 0x4 { w & 0xFFF } else { w & 0xFF };
+                    if mask != 0 {
+                        let top = base_x as u32 + 15 - mask.leading_zeros();
+                        if top >= width as u32 || y >= height {
+                            err = Some(out_of_range(word0 + i, top, y, width, height));
+                            break;
+                        }
+                        // k ≤ 12·i, so k + 16 ≤ slack (reserved above).
+                        let dy: &mut [MaybeUninit<u16>; 12] =
+                            (&mut sy[k..k + 12]).try_into().expect("slice of length 12");
+                        let dt: &mut [MaybeUninit<i64>; 12] =
+                            (&mut st[k..k + 12]).try_into().expect("slice of length 12");
+                        let dp: &mut [MaybeUninit<bool>; 12] =
+                            (&mut sp[k..k + 12]).try_into().expect("slice of length 12");
+                        for s in dy {
+                            s.write(y);
+                        }
+                        for s in dt {
+                            s.write(t_ns);
+                        }
+                        for s in dp {
+                            s.write(polarity);
+                        }
+                        let lo = (mask & 0xFF) as usize;
+                        let dx: &mut [MaybeUninit<u16>; 8] =
+                            (&mut sx[k..k + 8]).try_into().expect("slice of length 8");
+                        for (s, &o) in dx.iter_mut().zip(&BIT_POSITIONS[lo]) {
+                            s.write(base_x + o as u16);
+                        }
+                        k += lo.count_ones() as usize;
+                        let hi = (mask >> 8) as usize;
+                        let dx: &mut [MaybeUninit<u16>; 4] =
+                            (&mut sx[k..k + 4]).try_into().expect("slice of length 4");
+                        for (s, &o) in dx.iter_mut().zip(&BIT_POSITIONS[hi]) {
+                            s.write(base_x + 8 + o as u16);
+                        }
+                        k += hi.count_ones() as usize;
+                    }
+                    base_x = base_x.saturating_add(if kind == 0x4 { 12 } else { 8 });
                 }
                 0x6 => {
                     self.time_low = w & 0xFFF;
                     self.update_time();
+                    t_ns = self.t_ns;
                 }
                 0x8 => {
                     let high = w & 0xFFF;
                     if self.time_high >= high + 2048 {
                         if self.loops >= MAX_LOOPS {
-                            return Err(DecodeError::new(
-                                2 * i as u64,
+                            err = Some(DecodeError::new(
+                                2 * (word0 + i) as u64,
                                 "more than 2^28 EVT 3.0 time wraps; expected a time below 142 \
                                  years",
                             ));
+                            break;
                         }
                         self.loops += 1;
                     }
                     self.time_high = high;
                     self.update_time();
+                    t_ns = self.t_ns;
                 }
                 0xA => out.triggers.push(TriggerEvent {
-                    t_ns: self.t_ns,
+                    t_ns,
                     id: ((w >> 8) & 0xF) as u8,
                     polarity: w & 1 != 0,
                 }),
                 0x7 | 0xD | 0xE | 0xF => {}
-                _ => return Err(bad_type(i, w)),
+                _ => {
+                    err = Some(bad_type(word0 + i, w));
+                    break;
+                }
             }
         }
-        Ok(())
+        // SAFETY: slots `len0..len0 + k` of each vector were written above, in order: every
+        // event increments `k` only after its x, y, t and polarity slots at index `k` (and,
+        // for vectors, up to `k + popcount`) were written, and `len0 + k ≤ capacity` because
+        // `k ≤ slack` slots were reserved beyond `len0`.
+        unsafe {
+            out.x.set_len(len0 + k);
+            out.y.set_len(len0 + k);
+            out.t_ns.set_len(len0 + k);
+            out.polarity.set_len(len0 + k);
+        }
+        (self.y, self.base_x, self.polarity) = (y, base_x, polarity);
+        err.map_or(Ok(()), Err)
     }
+}
 
-    /// Emits the events of a VECT_12 / VECT_8 mask at the current base.
-    #[inline(always)]
-    fn vector(&self, i: usize, mask: u16, out: &mut EventChunk) -> Result<(), DecodeError> {
-        if mask == 0 {
-            return Ok(());
-        }
-        let top = self.base_x as u32 + 15 - mask.leading_zeros();
-        if top >= self.width as u32 || self.y >= self.height {
-            return Err(self.out_of_range(i, top));
-        }
-        let n = mask.count_ones() as usize;
-        out.y.extend(std::iter::repeat_n(self.y, n));
-        out.t_ns.extend(std::iter::repeat_n(self.t_ns, n));
-        out.polarity.extend(std::iter::repeat_n(self.polarity, n));
-        let mut m = mask;
-        while m != 0 {
-            out.x.push(self.base_x + m.trailing_zeros() as u16);
-            m &= m - 1;
-        }
-        Ok(())
-    }
-
-    #[cold]
-    fn out_of_range(&self, i: usize, x: u32) -> DecodeError {
-        DecodeError::new(
-            2 * i as u64,
-            format!(
-                "EVT 3.0 event at x {x}, y {} is outside the {}x{} sensor (wrong geometry in \
-                 the header, or corrupt data)",
-                self.y, self.width, self.height
-            ),
-        )
-    }
+#[cold]
+fn out_of_range(i: usize, x: u32, y: u16, width: u16, height: u16) -> DecodeError {
+    DecodeError::new(
+        2 * i as u64,
+        format!(
+            "EVT 3.0 event at x {x}, y {y} is outside the {width}x{height} sensor (wrong geometry in \
+             the header, or corrupt data)"
+        ),
+    )
 }
 
 #[cold]

@@ -1,7 +1,7 @@
 //! Prophesee `.raw` files: the `%` header, then an EVT 3.0 or EVT 2.0 body, read in blocks.
 //!
-//! The reader never holds more than one block of the body (160 KiB of EVT 3.0, at most
-//! 983 040 events even if every word were a full VECT_12; 1 MiB of EVT 2.0) plus the chunk
+//! The reader never holds more than one block of the body (64 KiB of EVT 3.0, at most
+//! 393 216 events even if every word were a full VECT_12; 1 MiB of EVT 2.0) plus the chunk
 //! decoded from it. Seeking goes through [`IndexedStream`]: the decoder state is saved at
 //! every block boundary, so returning to a time already read costs one block.
 //!
@@ -19,9 +19,10 @@ use super::evt3::Evt3Decoder;
 use super::raw_header::{MAX_HEADER_BYTES, RawHeader, parse_raw_header};
 use super::seek_index::{BlockSource, IndexedStream};
 
-/// EVT 3.0 bytes per block: 81 920 words, ≤ 12 events each, stays under
-/// [`MAX_CHUNK_EVENTS`](super::events::MAX_CHUNK_EVENTS).
-const EVT3_BLOCK_BYTES: usize = 160 << 10;
+/// EVT 3.0 bytes per block: 32 768 words, ≤ 12 events each (≤ 393 216, under
+/// [`MAX_CHUNK_EVENTS`](super::events::MAX_CHUNK_EVENTS)); about 100 k events of a busy
+/// scene, whose 1.3 MB of output stays in a core's L2 cache for the consumer.
+const EVT3_BLOCK_BYTES: usize = 64 << 10;
 /// EVT 2.0 bytes per block (262 144 words).
 const EVT2_BLOCK_BYTES: usize = 1 << 20;
 
@@ -154,6 +155,10 @@ impl EventStream for RawFileReader {
 
     fn next_chunk(&mut self) -> Result<Option<EventChunk>, SourceError> {
         self.inner.next_chunk()
+    }
+
+    fn read_chunk(&mut self, out: &mut EventChunk) -> Result<bool, SourceError> {
+        self.inner.read_chunk(out)
     }
 
     fn seek(&mut self, t_ns: i64) -> Result<(), SourceError> {

@@ -139,21 +139,25 @@ impl<B: BlockSource> EventStream for IndexedStream<B> {
 
     fn next_chunk(&mut self) -> Result<Option<EventChunk>, SourceError> {
         let mut chunk = EventChunk::default();
+        Ok(self.read_chunk(&mut chunk)?.then_some(chunk))
+    }
+
+    fn read_chunk(&mut self, chunk: &mut EventChunk) -> Result<bool, SourceError> {
         loop {
-            if !self.block(&mut chunk)? {
-                return Ok(None);
+            if !self.block(chunk)? {
+                return Ok(false);
             }
             if let Some(t) = self.drop_before {
                 match chunk.t_ns.iter().position(|&ti| ti >= t) {
                     Some(k) => {
-                        drop_front(&mut chunk, k, t);
+                        drop_front(chunk, k, t);
                         self.drop_before = None;
                     }
                     None => continue,
                 }
             }
             if !chunk.is_empty() || !chunk.triggers.is_empty() {
-                return Ok(Some(chunk));
+                return Ok(true);
             }
         }
     }
