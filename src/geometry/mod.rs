@@ -7,11 +7,13 @@
 pub mod camera;
 pub mod lie_group;
 pub mod manifold;
+pub mod plucker;
 pub mod se3;
 pub mod so3;
 pub mod test_support;
 
 pub use lie_group::LieGroup;
 pub use manifold::Manifold;
+pub use plucker::PluckerLine;
 pub use se3::SE3;
 pub use so3::{SO3, hat, vee};
