@@ -6,6 +6,7 @@
 
 pub mod camera;
 pub mod lie_group;
+pub mod line_image;
 pub mod manifold;
 pub mod plucker;
 pub mod se3;
