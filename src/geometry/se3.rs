@@ -60,6 +60,31 @@ impl SE3 {
         (self.translation.into(), self.rotation.to_rpy_deg())
     }
 
+    /// From a 4×4 homogeneous matrix `[R t; 0 1]`; the rotation block is projected to the
+    /// nearest rotation ([`SO3::from_matrix`]). `None` when not finite, when the last row is not
+    /// `[0 0 0 1]` (to `1e-9`), or when the rotation block has rank < 2.
+    pub fn from_matrix(m: &Matrix4<f64>) -> Option<Self> {
+        let last = m.fixed_view::<1, 4>(3, 0);
+        if (last - nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0))
+            .abs()
+            .max()
+            > 1e-9
+        {
+            return None;
+        }
+        let r = SO3::from_matrix(&m.fixed_view::<3, 3>(0, 0).into_owned())?;
+        let t = m.fixed_view::<3, 1>(0, 3).into_owned();
+        t.iter()
+            .all(|v| v.is_finite())
+            .then(|| SE3::from_parts(r, t))
+    }
+
+    /// The geodesic interpolation on SE3, `a · exp(t · log(a⁻¹ b))`: `a` at `t = 0`, `b` at
+    /// `t = 1` (a screw motion at constant velocity in a's frame).
+    pub fn interpolate(a: &Self, b: &Self, t: f64) -> Self {
+        a.compose(&SE3::exp(&(a.inverse().compose(b).log() * t)))
+    }
+
     /// From a nalgebra isometry.
     pub fn from_isometry(iso: &Isometry3<f64>) -> Self {
         SE3::from_parts(SO3::from_quaternion(iso.rotation), iso.translation.vector)
@@ -328,6 +353,22 @@ mod tests {
             m,
             epsilon = 1e-15
         );
+    }
+
+    #[test]
+    fn from_matrix_and_interpolation() {
+        let t = SE3::from_xyz_rpy_deg([0.5, -1.0, 2.0], [30.0, -20.0, 120.0]);
+        let back = SE3::from_matrix(&t.matrix()).expect("valid");
+        assert!(t.minus(&back).norm() < 1e-14);
+        let mut bad = t.matrix();
+        bad[(3, 0)] = 0.5;
+        assert!(SE3::from_matrix(&bad).is_none());
+        let u = SE3::from_xyz_rpy_deg([-0.5, 0.0, 1.0], [0.0, 10.0, -30.0]);
+        assert!(SE3::interpolate(&t, &u, 0.0).minus(&t).norm() < 1e-14);
+        assert!(SE3::interpolate(&t, &u, 1.0).minus(&u).norm() < 1e-13);
+        // Halfway along the geodesic: equal tangent steps on both sides.
+        let mid = SE3::interpolate(&t, &u, 0.5);
+        assert!((t.minus(&mid) - mid.minus(&u)).norm() < 1e-13);
     }
 
     #[test]

@@ -77,13 +77,28 @@ impl SO3 {
         }
     }
 
-    /// From a 3×3 matrix, projected to the nearest rotation. `None` when not finite.
+    /// From a 3×3 matrix, projected to the nearest rotation in the Frobenius norm
+    /// (`U diag(1, 1, det(UVᵀ)) Vᵀ` from the SVD `M = U S Vᵀ`), so a slightly non-orthonormal
+    /// matrix from a linear solver (DLT, RQ) is accepted. `None` when not finite or rank < 2.
     pub fn from_matrix(m: &Matrix3<f64>) -> Option<Self> {
         if !m.iter().all(|v| v.is_finite()) {
             return None;
         }
-        let r = Rotation3::from_matrix_eps(m, 1e-15, 100, Rotation3::identity());
-        Some(Self::from_rotation(&r))
+        let svd = m.svd(true, true);
+        let (u, v_t) = (svd.u?, svd.v_t?);
+        let mut s = svd.singular_values;
+        s.as_mut_slice().sort_by(|a, b| b.total_cmp(a));
+        if s[1] <= 1e-12 * s[0].max(f64::MIN_POSITIVE) {
+            return None;
+        }
+        let d = (u * v_t).determinant().signum();
+        let r = u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * v_t;
+        Some(Self::from_rotation(&Rotation3::from_matrix_unchecked(r)))
+    }
+
+    /// The geodesic interpolation `a · exp(t · log(a⁻¹ b))`: `a` at `t = 0`, `b` at `t = 1`.
+    pub fn interpolate(a: &Self, b: &Self, t: f64) -> Self {
+        a.compose(&SO3::exp(&(a.inverse().compose(b).log() * t)))
     }
 
     /// Roll-pitch-yaw in radians, ROS/URDF fixed-axis convention: roll about x, then pitch
@@ -222,8 +237,10 @@ impl SO3 {
             (0.5 - theta_sq / 24.0, 1.0 / 6.0 - theta_sq / 120.0)
         } else {
             let theta = theta_sq.sqrt();
+            // 1 − cos θ = 2 sin²(θ/2) avoids the cancellation of 1 − cos θ at small θ.
+            let half_sin = (0.5 * theta).sin();
             (
-                (1.0 - theta.cos()) / theta_sq,
+                2.0 * half_sin * half_sin / theta_sq,
                 (theta - theta.sin()) / (theta_sq * theta),
             )
         };
@@ -382,6 +399,40 @@ mod tests {
             + h * (theta.sin() / theta)
             + h * h * ((1.0 - theta.cos()) / (theta * theta));
         crate::assert_close!(SO3::exp(&phi).matrix(), rodrigues, epsilon = 1e-15);
+    }
+
+    #[test]
+    fn from_matrix_projects_to_the_nearest_rotation() {
+        let r = SO3::from_rpy(0.3, -1.2, 2.9);
+        let mut noisy = r.matrix();
+        noisy[(0, 1)] += 1e-6;
+        noisy[(2, 2)] -= 2e-6;
+        let back = SO3::from_matrix(&noisy).expect("full rank");
+        assert!(r.inverse().compose(&back).angle() < 1e-5);
+        let exact = SO3::from_matrix(&r.matrix()).expect("full rank");
+        assert!(r.inverse().compose(&exact).angle() < 1e-14);
+        // A 180° rotation (far from the identity guess of iterative methods).
+        let half_turn = SO3::exp(&(Vector3::new(1.0, 1.0, 0.0).normalize() * std::f64::consts::PI));
+        let back = SO3::from_matrix(&half_turn.matrix()).expect("full rank");
+        assert!(half_turn.inverse().compose(&back).angle() < 1e-14);
+        assert!(SO3::from_matrix(&Matrix3::zeros()).is_none());
+        assert!(SO3::from_matrix(&Matrix3::from_element(f64::NAN)).is_none());
+    }
+
+    #[test]
+    fn interpolation_follows_the_geodesic() {
+        let a = SO3::from_rpy(0.1, 0.2, 0.3);
+        let b = SO3::from_rpy(-0.5, 0.4, 1.3);
+        assert!(SO3::interpolate(&a, &b, 0.0).inverse().compose(&a).angle() < 1e-15);
+        assert!(SO3::interpolate(&a, &b, 1.0).inverse().compose(&b).angle() < 1e-14);
+        let mid = SO3::interpolate(&a, &b, 0.5);
+        let (da, db) = (
+            a.inverse().compose(&mid).angle(),
+            mid.inverse().compose(&b).angle(),
+        );
+        assert!(
+            (da - db).abs() < 1e-14 && (da + db - a.inverse().compose(&b).angle()).abs() < 1e-14
+        );
     }
 
     #[test]

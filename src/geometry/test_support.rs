@@ -147,9 +147,15 @@ fn close<const D: usize>(
 }
 
 /// Every Jacobian against central differences at `x` (and at `ξ = log x` for `J_r`, `J_l`):
-/// right and left Jacobians and their inverses, `log`, the adjoint, compose and inverse.
-/// Call it with `x` away from the cut locus (`θ < π − 1e-3`) — `log` is discontinuous there.
-pub fn check_jacobians<G: LieGroup<D>, const D: usize>(x: &G, y: &G) -> Result<(), String> {
+/// right and left Jacobians and their inverses, the adjoint, compose, inverse and — when
+/// `check_log` — `log`. Pass `check_log = false` within `1e-3` rad of the cut locus `θ = π`,
+/// where `log` is discontinuous and a finite difference through it is meaningless; the other
+/// checks only take logs of near-identity elements and hold there too.
+pub fn check_jacobians<G: LieGroup<D>, const D: usize>(
+    x: &G,
+    y: &G,
+    check_log: bool,
+) -> Result<(), String> {
     let xi = x.log();
     // J_r: exp(ξ + δ) = exp(ξ)·exp(J_r δ). Numeric: ∂/∂δ [exp(ξ)⁻¹ exp(ξ + δ)] via log.
     let e0 = G::exp(&xi);
@@ -169,8 +175,10 @@ pub fn check_jacobians<G: LieGroup<D>, const D: usize>(x: &G, y: &G) -> Result<(
         &id,
     )?;
     // log under right perturbation.
-    let num_log = numeric_jacobian::<D, D>(&SVector::zeros(), |d| x.plus(d).log());
-    close("log Jacobian", &x.log_jacobian(), &num_log)?;
+    if check_log {
+        let num_log = numeric_jacobian::<D, D>(&SVector::zeros(), |d| x.plus(d).log());
+        close("log Jacobian", &x.log_jacobian(), &num_log)?;
+    }
     // Adjoint: x·exp(ξ)·x⁻¹ = exp(Ad ξ).
     let num_ad = numeric_jacobian::<D, D>(&SVector::zeros(), |d| {
         x.compose(&G::exp(d)).compose(&x.inverse()).log()
@@ -199,9 +207,9 @@ pub fn check_jacobians<G: LieGroup<D>, const D: usize>(x: &G, y: &G) -> Result<(
 /// Instantiates the [`LieGroup`] invariant checks of this module as proptest cases:
 /// `manifold_tests!(module_name, Type, tangent_dim, strategy_expr)`.
 ///
-/// The Jacobian case skips elements within `1e-3` rad of the cut locus `θ = π`, where `log`
-/// (and so any finite difference through it) is discontinuous; the axioms and `exp`/`log`
-/// cases cover the near-π elements.
+/// The Jacobian case skips only the `log` Jacobian within `1e-3` rad of the cut locus
+/// `θ = π`, where `log` is discontinuous; every other check runs on the near-π elements too.
+/// (Crate-internal: the strategies live behind `cfg(test)`.)
 #[macro_export]
 macro_rules! manifold_tests {
     ($name:ident, $ty:ty, $dim:expr, $strategy:expr) => {
@@ -231,9 +239,8 @@ macro_rules! manifold_tests {
 
                 #[test]
                 fn jacobians_match_central_differences(a in $strategy, b in $strategy) {
-                    let rot_angle = |g: &$ty| -> f64 { ts::rotation_angle(g) };
-                    prop_assume!(rot_angle(&a) < std::f64::consts::PI - 1e-3);
-                    ts::check_jacobians::<$ty, { $dim }>(&a, &b).map_err(TestCaseError::fail)?;
+                    let away_from_cut = ts::rotation_angle(&a) < std::f64::consts::PI - 1e-3;
+                    ts::check_jacobians::<$ty, { $dim }>(&a, &b, away_from_cut).map_err(TestCaseError::fail)?;
                 }
             }
         }
