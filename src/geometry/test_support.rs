@@ -110,8 +110,8 @@ pub fn check_exp_log<G: LieGroup<D>, const D: usize>(x: &G) -> Result<(), String
     Ok(())
 }
 
-/// The [`Manifold`] laws: `x ⊕ 0 = x`, `(x ⊕ δ) ⊖ x = δ`, `x ⊕ (y ⊖ x) = y`, and agreement of
-/// the slice-based [`Manifold`] methods with the fixed-size [`LieGroup`] ones.
+/// The [`Manifold`](super::Manifold) laws: `x ⊕ 0 = x`, `(x ⊕ δ) ⊖ x = δ`, `x ⊕ (y ⊖ x) = y`, and agreement of
+/// the slice-based [`Manifold`](super::Manifold) methods with the fixed-size [`LieGroup`] ones.
 pub fn check_manifold_laws<G: LieGroup<D>, const D: usize>(
     x: &G,
     y: &G,
