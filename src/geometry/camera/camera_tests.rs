@@ -49,6 +49,8 @@ pub(crate) fn check_round_trip_grid<M: CameraModel>(cam: &M, width: u32, height:
                 panic!("{}: reprojection of ({u}, {v}) failed", cam.kalibr_name())
             });
             worst = worst.max((back - px).norm());
+            let ideal = cam.undistort_pixel(&px).expect("invertible");
+            worst = worst.max((cam.distort_pixel(&ideal) - px).norm());
         }
     }
     assert!(

@@ -160,6 +160,23 @@ pub trait CameraModel: Clone + std::fmt::Debug + Send + Sync {
         })
     }
 
+    /// The ideal (undistorted pinhole) pixel of a distorted pixel: `K · distort⁻¹(K⁻¹ p)`.
+    /// Straight 3-D lines are straight in ideal pixels, so line fitting can work there.
+    fn undistort_pixel(&self, pixel: &Vector2<f64>) -> Result<Vector2<f64>, CameraError> {
+        let k = self.pinhole();
+        let xn = self
+            .undistort(&k.to_normalized(pixel))
+            .map_err(|e| e.at_pixel([pixel.x, pixel.y]))?;
+        Ok(k.to_pixel(&xn))
+    }
+
+    /// The distorted pixel of an ideal pixel: `K · distort(K⁻¹ p)`, the inverse of
+    /// [`CameraModel::undistort_pixel`].
+    fn distort_pixel(&self, ideal: &Vector2<f64>) -> Vector2<f64> {
+        let k = self.pinhole();
+        k.to_pixel(&self.distort(&k.to_normalized(ideal)))
+    }
+
     /// The unit bearing (in the camera frame, `z > 0`) of a pixel.
     ///
     /// Errors when the undistortion does not converge or the pixel lies outside the region
