@@ -158,6 +158,46 @@ mod tests {
         camera_tests::check_round_trip_grid(&wide(), 1280, 720, 1e-6);
     }
 
+    /// Real calibrations from `shared/data`: the Event Camera Dataset's DAVIS240C (strong
+    /// barrel distortion, k1 = −0.37) and OpenCalib's 1920x1200 camera (`D = k1 k2 p1 p2`).
+    #[test]
+    fn round_trip_with_real_calibrations() {
+        let Some(ecd) =
+            crate::testing::data_file("ecd_rotation_slices_tubrip/shapes_rotation/calib.txt")
+        else {
+            return;
+        };
+        let text = std::fs::read_to_string(&ecd).expect("calib.txt is readable");
+        let params: Vec<f64> = text
+            .split_whitespace()
+            .map(|v| v.parse().expect("calib.txt holds numbers"))
+            .collect();
+        // ECD order "fx fy cx cy k1 k2 p1 p2 k3" is ours.
+        let davis = PinholeRadtan::from_params(&params).expect("9 parameters");
+        camera_tests::check_round_trip_grid(&davis, 240, 180, 1e-6);
+        camera_tests::check_jacobians_random(&davis);
+
+        let Some(oc) = crate::testing::data_file("opencalib_lidar2cam/calib.txt") else {
+            return;
+        };
+        let text = std::fs::read_to_string(&oc).expect("calib.txt is readable");
+        let row = |tag: &str| -> Vec<f64> {
+            let line = text
+                .lines()
+                .find(|l| l.starts_with(tag))
+                .expect("calib.txt has K and D");
+            line[tag.len()..]
+                .split_whitespace()
+                .map(|v| v.parse().expect("numbers"))
+                .collect()
+        };
+        let (k, d) = (row("K:"), row("D:"));
+        let cam =
+            PinholeRadtan::from_params(&[k[0], k[4], k[2], k[5], d[0], d[1], d[2], d[3], 0.0])
+                .expect("valid");
+        camera_tests::check_round_trip_grid(&cam, 1920, 1200, 1e-6);
+    }
+
     #[test]
     fn jacobians_match_central_differences() {
         camera_tests::check_jacobians_random(&evk4_like());

@@ -463,6 +463,42 @@ mod tests {
         assert!((r[6] + 1.5).abs() < 1e-5, "{}", r[6]);
     }
 
+    /// Without distortion the residual is the seed's `l·p / √(a² + b²)` with the Plücker
+    /// image line `l = K_L m` — an independent formula for the same quantity.
+    #[test]
+    fn without_distortion_the_residual_is_the_plucker_line_distance() {
+        use crate::geometry::plucker::{PluckerLine, project_line, signed_distance};
+        let mut rng = SplitMix(21);
+        for _ in 0..20 {
+            let s = random_setup(&mut rng, CameraModelKind::PinholeNone, true);
+            let (r, _) = evaluate(&s.factor, &s.values, false);
+            let cam = CameraModelKind::PinholeNone
+                .build(
+                    s.values
+                        .get::<DVector<f64>>(s.factor.intrinsics_key())
+                        .expect("vector")
+                        .as_slice(),
+                )
+                .expect("valid");
+            let t_ct = s
+                .values
+                .get::<SE3>(&Key::extrinsic("cam0"))
+                .expect("pose")
+                .inverse()
+                .compose(s.values.get::<SE3>(&Key::TargetPose(3)).expect("pose"));
+            let [a, b] = s.factor.model_line();
+            let line = PluckerLine::from_points(&a, &b)
+                .expect("distinct")
+                .transform(&t_ct);
+            let l = project_line(cam.pinhole(), &line);
+            for (i, o) in s.factor.observed().iter().enumerate() {
+                let d = signed_distance(&l, o);
+                // Same magnitude; the sign convention of the factor follows the direction A→B.
+                assert!((r[i].abs() - d.abs()).abs() < 1e-9, "{} vs {d}", r[i]);
+            }
+        }
+    }
+
     #[test]
     fn mono_factor_has_two_keys_and_invalid_inputs_are_rejected() {
         let mut rng = SplitMix(5);
