@@ -19,7 +19,9 @@
 //! $$ r_i = n_i^\top \big(o_i - q(s_i^*)\big), \qquad s_i^* = \arg\min_s \|o_i - q(s)\|^2 $$
 //!
 //! with `n_i` the unit normal of the curve at the foot (see
-//! [`crate::geometry::line_image`]). This is the seed's `l·p / √(a²+b²)` generalised to a
+//! [`crate::geometry::line_image`]). Sign: without distortion `r_i = l·õ_i / √(a² + b²)`
+//! exactly, with `l = (a, b, c) = K_L (A_c × D_c)` the Plücker image of the line oriented
+//! `A → B` (tested); distortion keeps that orientation. This is the seed's `l·p / √(a²+b²)` generalised to a
 //! distorted image: where the seed measures the distance of the distorted point to a straight
 //! reprojected line, here the reprojected line is distorted too, so the residual is exactly the
 //! pixel distance in the image where the noise lives, and is zero iff the observation lies on
@@ -493,8 +495,8 @@ mod tests {
             let l = project_line(cam.pinhole(), &line);
             for (i, o) in s.factor.observed().iter().enumerate() {
                 let d = signed_distance(&l, o);
-                // Same magnitude; the sign convention of the factor follows the direction A→B.
-                assert!((r[i].abs() - d.abs()).abs() < 1e-9, "{} vs {d}", r[i]);
+                // Same value and sign: n = (a, b)/√(a² + b²) for the line oriented A → B.
+                assert!((r[i] - d).abs() < 1e-9, "{} vs {d}", r[i]);
             }
         }
     }
