@@ -1,0 +1,182 @@
+//! The rig file as written: [`RigFile`] mirrors `rig.toml` version 1 key for key (ripgrep's
+//! first stage). It holds spans for every value a check may point at; the validated,
+//! derived form is `plan`'s job.
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use super::camera::{CameraConfig, EventCamera, FrameCamera};
+use super::capture::Capture;
+use super::lidar::Lidar;
+use super::output::OutputOptions;
+use super::pair::{LidarCameraPair, StereoPair};
+use super::simulation::Simulation;
+use super::solve::SolveOptions;
+use super::source::DataSource;
+use super::span::Spanned;
+use super::target::Target;
+
+/// The only rig file version this build reads.
+pub const RIG_FILE_VERSION: i64 = 1;
+
+/// A rig file, version 1: the sensors, how they pair up, the target, the captures and the
+/// solver and output options.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "rigcal rig file, version 1")]
+pub struct RigFile {
+    /// Rig file format version; must be 1.
+    pub version: Spanned<i64>,
+    /// Name of the rig (free text, e.g. `car-07`).
+    pub name: Spanned<String>,
+    /// The sensor every extrinsic is expressed relative to (`T_<reference>_<sensor>`).
+    /// Optional when the rig has a single sensor.
+    pub reference: Option<Spanned<String>>,
+    /// Event cameras.
+    #[serde(default)]
+    pub event_camera: Vec<EventCamera>,
+    /// Frame (RGB or grey) cameras.
+    #[serde(default)]
+    pub frame_camera: Vec<FrameCamera>,
+    /// Lidars.
+    #[serde(default)]
+    pub lidar: Vec<Lidar>,
+    /// Stereo camera pairs.
+    #[serde(default)]
+    pub stereo: Vec<StereoPair>,
+    /// Lidar–camera pairs. Absent: every lidar with every camera.
+    pub lidar_camera: Option<Vec<LidarCameraPair>>,
+    /// The calibration target.
+    pub target: Option<Target>,
+    /// Time segments of the recording and what each is for. Default: none (the whole
+    /// recording, for every use the sensors allow).
+    #[serde(default)]
+    pub capture: Vec<Capture>,
+    /// Solver options.
+    #[serde(default)]
+    pub solve: SolveOptions,
+    /// Output options.
+    #[serde(default)]
+    pub output: OutputOptions,
+    /// Simulator settings, needed when any sensor has `source = { simulate = … }`.
+    pub simulation: Option<Simulation>,
+}
+
+/// What kind of sensor a name refers to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SensorKind {
+    /// `[[event_camera]]`
+    EventCamera,
+    /// `[[frame_camera]]`
+    FrameCamera,
+    /// `[[lidar]]`
+    Lidar,
+}
+
+impl SensorKind {
+    /// The table name in the rig file.
+    pub fn key(self) -> &'static str {
+        match self {
+            SensorKind::EventCamera => "event_camera",
+            SensorKind::FrameCamera => "frame_camera",
+            SensorKind::Lidar => "lidar",
+        }
+    }
+
+    /// Whether it is a camera.
+    pub fn is_camera(self) -> bool {
+        !matches!(self, SensorKind::Lidar)
+    }
+}
+
+/// A borrowed view of any sensor.
+#[derive(Debug, Clone, Copy)]
+pub struct SensorRef<'a> {
+    /// Its kind.
+    pub kind: SensorKind,
+    /// Its name.
+    pub name: &'a Spanned<String>,
+    /// Its source.
+    pub source: &'a Spanned<DataSource>,
+}
+
+impl RigFile {
+    /// Every sensor in file-table order: event cameras, frame cameras, lidars.
+    pub fn sensors(&self) -> Vec<SensorRef<'_>> {
+        let mut out = Vec::new();
+        for c in &self.event_camera {
+            out.push(SensorRef {
+                kind: SensorKind::EventCamera,
+                name: &c.name,
+                source: &c.source,
+            });
+        }
+        for c in &self.frame_camera {
+            out.push(SensorRef {
+                kind: SensorKind::FrameCamera,
+                name: &c.name,
+                source: &c.source,
+            });
+        }
+        for l in &self.lidar {
+            out.push(SensorRef {
+                kind: SensorKind::Lidar,
+                name: &l.name,
+                source: &l.source,
+            });
+        }
+        out
+    }
+
+    /// Every camera, event cameras first.
+    pub fn cameras(&self) -> Vec<&dyn CameraConfig> {
+        let mut out: Vec<&dyn CameraConfig> = Vec::new();
+        out.extend(self.event_camera.iter().map(|c| c as &dyn CameraConfig));
+        out.extend(self.frame_camera.iter().map(|c| c as &dyn CameraConfig));
+        out
+    }
+
+    /// The kind of the sensor called `name`, if there is one (the first, if duplicated).
+    pub fn sensor_kind(&self, name: &str) -> Option<SensorKind> {
+        self.sensors()
+            .into_iter()
+            .find(|s| s.name.as_str() == name)
+            .map(|s| s.kind)
+    }
+
+    /// The reference sensor's name: `reference`, or the only sensor of a one-sensor rig.
+    pub fn reference_name(&self) -> Option<&str> {
+        match &self.reference {
+            Some(r) => Some(r.as_str()),
+            None => {
+                let sensors = self.sensors();
+                if sensors.len() == 1 {
+                    Some(sensors[0].name.as_str())
+                } else {
+                    None
+                }
+            }
+        }
+    }
+
+    /// The lidar–camera pairs in effect: as listed, or every lidar with every camera when
+    /// `[[lidar_camera]]` is absent. Pairs are `(lidar, camera)`.
+    pub fn lidar_camera_pairs(&self) -> Vec<(&str, &str)> {
+        match &self.lidar_camera {
+            Some(pairs) => pairs
+                .iter()
+                .map(|p| (p.lidar.as_str(), p.camera.as_str()))
+                .collect(),
+            None => {
+                let mut out = Vec::new();
+                for l in &self.lidar {
+                    for c in self.cameras() {
+                        out.push((l.name.as_str(), c.name().as_str()));
+                    }
+                }
+                out
+            }
+        }
+    }
+}
