@@ -251,7 +251,7 @@ mod tests {
         let d = Diagnostic::new(
             "rigs/bad.toml",
             Some(text),
-            Some(18..28),
+            Some(17..27),
             "unknown key `resolutoin`, did you mean `resolution`?",
         );
         assert_eq!(
