@@ -84,9 +84,10 @@ pub fn run(args: &CheckArgs) -> ExitCode {
                 eprintln!("{item}");
             }
             eprintln!(
-                "error: {n} data source{} of `{}` missing or unreadable",
-                if n == 1 { " is" } else { "s are" },
-                loaded.path.display()
+                "error: {n} data source{} of `{}` {} missing or unreadable",
+                if n == 1 { "" } else { "s" },
+                loaded.path.display(),
+                if n == 1 { "is" } else { "are" }
             );
         }
     }

@@ -36,6 +36,7 @@ mod span;
 mod suggest;
 mod summary;
 mod target;
+mod unknown_keys;
 mod validate;
 
 pub use camera::{CameraConfig, CameraKind, EventCamera, FrameCamera};

@@ -12,6 +12,7 @@ use toml::de::{DeTable, DeValue, ValueDeserializer};
 use super::diagnostic::Diagnostic;
 use super::rig::RigFile;
 use super::suggest::{nearest, one_of, rewrite_serde_message};
+use super::unknown_keys::strip_unknown_keys;
 
 /// Most diagnostics reported for one file; beyond this the file is most likely not a rig file.
 pub const MAX_DIAGNOSTICS: usize = 50;
@@ -127,11 +128,21 @@ pub fn parse_rig(file: &Path, text: &Arc<str>) -> Result<RigFile, Vec<Diagnostic
             .map(|e| toml_error(file, text, e))
             .collect());
     }
+    let mut table = table;
+    let schema = serde_json::to_value(super::schema::rig_schema())
+        .expect("a schemars Schema is plain JSON");
+    let unknown = strip_unknown_keys(file, text, table.get_mut(), &schema);
     match RigFile::deserialize(toml::de::Deserializer::from(table.clone())) {
-        Ok(rig) => Ok(rig),
-        Err(first) => {
-            let mut all = collect_item_errors(file, text, &table);
-            if all.is_empty() {
+        Ok(rig) if unknown.is_empty() => Ok(rig),
+        result => {
+            let mut all = unknown;
+            let mut typed = collect_item_errors(file, text, &table);
+            // The walk already reported unknown keys; keep serde's other errors.
+            typed.retain(|d| !all.iter().any(|u| u.span == d.span));
+            all.extend(typed);
+            if all.is_empty()
+                && let Err(first) = result
+            {
                 all.push(toml_error(file, text, &first));
             }
             all.truncate(MAX_DIAGNOSTICS);
