@@ -19,6 +19,18 @@ pub enum ExportFormat {
     Ros2StaticTf,
 }
 
+impl ExportFormat {
+    /// The name in the rig file.
+    pub fn key(self) -> &'static str {
+        match self {
+            ExportFormat::Kalibr => "kalibr",
+            ExportFormat::Opencv => "opencv",
+            ExportFormat::RosCameraInfo => "ros_camera_info",
+            ExportFormat::Ros2StaticTf => "ros2_static_tf",
+        }
+    }
+}
+
 /// `[output]`. Every key is optional.
 #[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]

@@ -34,6 +34,14 @@ pub const TOP_LEVEL_KEYS: &[&str] = &[
     "simulation",
 ];
 
+/// The rig file's JSON Schema as a JSON value, generated once.
+fn schema_value() -> &'static serde_json::Value {
+    static SCHEMA: std::sync::OnceLock<serde_json::Value> = std::sync::OnceLock::new();
+    SCHEMA.get_or_init(|| {
+        serde_json::to_value(super::schema::rig_schema()).expect("a schemars Schema is plain JSON")
+    })
+}
+
 /// A toml error as a diagnostic, with serde's words rewritten for rig-file users.
 fn toml_error(file: &Path, text: &Arc<str>, e: &toml::de::Error) -> Diagnostic {
     let r = rewrite_serde_message(e.message());
@@ -129,16 +137,21 @@ pub fn parse_rig(file: &Path, text: &Arc<str>) -> Result<RigFile, Vec<Diagnostic
             .collect());
     }
     let mut table = table;
-    let schema = serde_json::to_value(super::schema::rig_schema())
-        .expect("a schemars Schema is plain JSON");
-    let unknown = strip_unknown_keys(file, text, table.get_mut(), &schema);
+    let unknown = strip_unknown_keys(file, text, table.get_mut(), schema_value());
     match RigFile::deserialize(toml::de::Deserializer::from(table.clone())) {
         Ok(rig) if unknown.is_empty() => Ok(rig),
         result => {
             let mut all = unknown;
             let mut typed = collect_item_errors(file, text, &table);
-            // The walk already reported unknown keys; keep serde's other errors.
-            typed.retain(|d| !all.iter().any(|u| u.span == d.span));
+            // The walk already reported unknown keys; keep serde's other errors, except a
+            // missing key that an unknown key's "did you mean" already names.
+            typed.retain(|d| {
+                let suggested = d.message.strip_prefix("missing key ").is_some_and(|k| {
+                    all.iter()
+                        .any(|u| u.message.ends_with(&format!("did you mean {k}?")))
+                });
+                !suggested && !all.iter().any(|u| u.span == d.span)
+            });
             all.extend(typed);
             if all.is_empty()
                 && let Err(first) = result

@@ -6,16 +6,23 @@ use strsim::jaro_winkler;
 /// The candidate closest to `input`, when it is close enough to be a plausible typo.
 ///
 /// Uses Jaro–Winkler similarity (prefix-weighted, like clap) with a 0.8 threshold; ties go to
-/// the earlier candidate, so the result is deterministic.
+/// the earlier candidate, so the result is deterministic. Failing that, the first candidate
+/// that contains `input` (of four or more characters).
 pub fn nearest<'a>(input: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let candidates: Vec<&str> = candidates.into_iter().collect();
     let mut best: Option<(&str, f64)> = None;
-    for c in candidates {
+    for &c in &candidates {
         let score = jaro_winkler(&input.to_lowercase(), &c.to_lowercase());
         if score > 0.8 && best.is_none_or(|(_, s)| score > s) {
             best = Some((c, score));
         }
     }
-    best.map(|(c, _)| c)
+    // A shortened name (`camera` for `event_camera`) is a plausible slip too.
+    best.map(|(c, _)| c).or_else(|| {
+        (input.len() >= 4)
+            .then(|| candidates.iter().copied().find(|c| c.contains(input)))
+            .flatten()
+    })
 }
 
 /// `` `a`, `b` or `c` `` for a help line.

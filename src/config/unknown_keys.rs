@@ -93,8 +93,13 @@ impl Walker<'_> {
                         None => format!("unknown key `{k}`"),
                     };
                     self.out.push(
-                        Diagnostic::new(self.file, Some(self.text.clone()), Some(key.span()), message)
-                            .with_help(format!("expected {}", one_of(&names))),
+                        Diagnostic::new(
+                            self.file,
+                            Some(self.text.clone()),
+                            Some(key.span()),
+                            message,
+                        )
+                        .with_help(format!("expected {}", one_of(&names))),
                     );
                     unknown.push(k.to_string());
                 }

@@ -88,6 +88,15 @@ impl Checker<'_> {
     }
 }
 
+/// "a" or "an" before `word`.
+fn article(word: &str) -> &'static str {
+    if word.starts_with(['a', 'e', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
+    }
+}
+
 /// `[a, b]` for messages.
 fn fmt_arr<T: std::fmt::Display>(v: &[T]) -> String {
     let items: Vec<String> = v.iter().map(|x| x.to_string()).collect();
@@ -484,7 +493,7 @@ fn check_sources(c: &mut Checker<'_>, rig: &RigFile) {
             let help = if s.kind == SensorKind::FrameCamera && kn == SourceKindName::Simulate {
                 "the simulator has no frame-camera model yet".to_string()
             } else {
-                format!("a {what} reads {}", one_of(&allowed))
+                format!("{} {what} reads {}", article(&what), one_of(&allowed))
             };
             c.error(
                 Some(span),
@@ -589,9 +598,10 @@ fn check_simulated_sensor(
         c.at(
             &sim.preset,
             format!(
-                "`{}` is a {} preset but `{n}` is a {}",
+                "`{}` is a {} preset but `{n}` is {} {}",
                 preset.key(),
                 if preset.is_lidar() { "lidar" } else { "camera" },
+                article(kind.key()),
                 kind.key().replace('_', " ")
             ),
         )
@@ -939,17 +949,18 @@ fn check_target(c: &mut Checker<'_>, t: &Target) {
                 "the DLT initialisation needs 4 planar or 6 non-planar lines; 8 or more are robust",
             );
         }
-        let mut finite = true;
+        let mut usable = true;
         for l in lines {
             let [a, b] = **l;
             if a.iter().chain(b.iter()).any(|v| !v.is_finite()) {
                 c.at(l, "line endpoints must be finite numbers");
-                finite = false;
+                usable = false;
             } else if a == b {
                 c.at(l, "line has zero length: both endpoints are the same point");
+                usable = false;
             }
         }
-        if finite && lines.len() >= 3 {
+        if usable && lines.len() >= 3 {
             let points: Vec<[f64; 3]> = lines.iter().flat_map(|l| [l[0], l[1]]).collect();
             let planar = coplanar(&points);
             if kind == TargetKind::PlanarLines && !planar {
@@ -1191,7 +1202,7 @@ fn check_output(c: &mut Checker<'_>, rig: &RigFile) {
     let mut seen = Vec::new();
     for e in &o.exports {
         if seen.contains(&**e) {
-            c.at(e, "export listed twice");
+            c.at(e, format!("export `{}` is listed twice", e.key()));
         } else {
             seen.push(**e);
         }
