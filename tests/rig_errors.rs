@@ -179,3 +179,59 @@ fn truncated_valid_rig_never_panics() {
     // Most prefixes lack required tables or break a value; the loader must say so, not panic.
     assert!(invalid > 10, "{invalid}");
 }
+
+#[test]
+fn deeply_nested_input_is_an_error_not_a_stack_overflow() {
+    for text in [
+        format!("a = {}", "[".repeat(200_000)),
+        format!("a = {}", "{b=".repeat(100_000)),
+    ] {
+        let err = config::load_str(Path::new("deep.toml"), &text).unwrap_err();
+        let rendered = err.to_string();
+        assert!(rendered.contains("deep.toml:1:"), "{rendered}");
+        // Long lines are cut around the span: the message stays small.
+        assert!(rendered.len() < 4000, "{} bytes", rendered.len());
+    }
+}
+
+mod properties {
+    use std::path::Path;
+
+    use proptest::prelude::*;
+    use rigcal::config;
+
+    const DEMO: &str = include_str!("../rigs/demo-stereo-evk4-os1.toml");
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// Any text either loads or gives diagnostics that render; never a panic.
+        #[test]
+        fn arbitrary_text_never_panics(text in "\\PC{0,400}") {
+            if let Err(e) = config::load_str(Path::new("p.toml"), &text) {
+                prop_assert!(e.to_string().contains("error"));
+            }
+        }
+
+        /// One character of the demo rig replaced by TOML punctuation or a digit.
+        #[test]
+        fn mutated_demo_rig_never_panics(pos in 0usize..DEMO.len(), pick in 0usize..16) {
+            let replacement = ['[', ']', '{', '}', '=', '"', '\'', ',', '.', '#', '\n', '-', '0', '9', 'x', ' '][pick];
+            let mut text = DEMO.to_string();
+            let mut at = pos.min(text.len() - 1);
+            while !text.is_char_boundary(at) {
+                at -= 1;
+            }
+            let len = text[at..].chars().next().map_or(0, char::len_utf8);
+            text.replace_range(at..at + len, &replacement.to_string());
+            match config::load_str(Path::new("rigs/demo.toml"), &text) {
+                Ok(l) => prop_assert!(!l.rig.sensors().is_empty()),
+                Err(e) => {
+                    let d = e.diagnostics().expect("text input cannot give an I/O error");
+                    prop_assert!(!d.items.is_empty());
+                    prop_assert!(!e.to_string().is_empty());
+                }
+            }
+        }
+    }
+}

@@ -1,6 +1,7 @@
 //! `rigcal check RIG.toml [--json]`: load and validate the rig file, check that every data
 //! source it names is there, then print a summary (or every problem).
 
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -32,10 +33,20 @@ struct CheckJson<'a> {
     errors: Vec<config::DiagnosticJson>,
 }
 
+/// Writes to stdout, ignoring a closed pipe (`rigcal check … | head` must not panic).
+fn out(s: &str) {
+    let _ = std::io::stdout().lock().write_all(s.as_bytes());
+}
+
+/// Writes to stderr, ignoring a closed pipe.
+fn err(s: &str) {
+    let _ = std::io::stderr().lock().write_all(s.as_bytes());
+}
+
 fn print_json(doc: &CheckJson<'_>) {
     match serde_json::to_string_pretty(doc) {
-        Ok(s) => println!("{s}"),
-        Err(e) => eprintln!("rigcal: cannot write JSON: {e}"),
+        Ok(s) => out(&format!("{s}\n")),
+        Err(e) => err(&format!("rigcal: cannot write JSON: {e}\n")),
     }
 }
 
@@ -54,12 +65,12 @@ pub fn run(args: &CheckArgs) -> ExitCode {
                     errors: d.items.iter().map(|d| d.to_json()).collect(),
                 });
             } else {
-                eprintln!("{d}");
+                err(&format!("{d}\n"));
             }
             return ExitCode::from(1);
         }
         Err(e) => {
-            eprintln!("rigcal: {e}");
+            err(&format!("rigcal: {e}\n"));
             return ExitCode::from(2);
         }
     };
@@ -75,20 +86,20 @@ pub fn run(args: &CheckArgs) -> ExitCode {
             errors: problems.iter().map(|d| d.to_json()).collect(),
         });
     } else {
-        print!("{summary}");
+        out(&summary.to_string());
         if ok {
-            println!("ok: rig file and data are valid");
+            out("ok: rig file and data are valid\n");
         } else {
             let n = problems.len();
             for item in &Diagnostics::new(&loaded.path, problems).items {
-                eprintln!("{item}");
+                err(&format!("{item}\n"));
             }
-            eprintln!(
-                "error: {n} data source{} of `{}` {} missing or unreadable",
+            err(&format!(
+                "error: {n} data source{} of `{}` {} missing or unreadable\n",
                 if n == 1 { "" } else { "s" },
                 loaded.path.display(),
                 if n == 1 { "is" } else { "are" }
-            );
+            ));
         }
     }
     if ok {

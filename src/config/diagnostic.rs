@@ -134,6 +134,12 @@ pub struct DiagnosticJson {
     pub rendered: String,
 }
 
+/// Longest source line shown whole; longer lines are cut to a window around the span.
+const MAX_SNIPPET_CHARS: usize = 240;
+
+/// Characters shown before the span when a long line is cut.
+const SNIPPET_CONTEXT_CHARS: usize = 80;
+
 /// Writes one snippet: the line holding `span` and an underline made of `mark`.
 fn write_snippet(
     f: &mut fmt::Formatter<'_>,
@@ -148,10 +154,26 @@ fn write_snippet(
     // Underline only on the first line of a multi-line span.
     let end = span.end.min(map.line_end(span.start));
     let end_col = map.line_col(end).column;
-    let line = map.line_text(start.line).replace('\t', " ");
-    let len = end_col.saturating_sub(start.column).max(1);
-    writeln!(f, "{:>width$} | {line}", start.line)?;
-    let pad = " ".repeat(start.column - 1);
+    let chars: Vec<char> = map
+        .line_text(start.line)
+        .chars()
+        .map(|c| if c == '\t' { ' ' } else { c })
+        .collect();
+    let col0 = (start.column - 1).min(chars.len());
+    let mut len = end_col.saturating_sub(start.column).max(1);
+    // Cut very long lines (minified or garbage input) to a window around the span.
+    let (from, to) = if chars.len() > MAX_SNIPPET_CHARS {
+        let from = col0.saturating_sub(SNIPPET_CONTEXT_CHARS);
+        (from, (from + MAX_SNIPPET_CHARS).min(chars.len()))
+    } else {
+        (0, chars.len())
+    };
+    let prefix = if from > 0 { "..." } else { "" };
+    let suffix = if to < chars.len() { "..." } else { "" };
+    let shown: String = chars[from..to].iter().collect();
+    len = len.min((to.max(col0 + 1)) - col0);
+    writeln!(f, "{:>width$} | {prefix}{shown}{suffix}", start.line)?;
+    let pad = " ".repeat(col0 - from + prefix.len());
     let marks: String = std::iter::repeat_n(mark, len).collect();
     match label {
         Some(label) => writeln!(f, "{:width$} | {pad}{marks} {label}", ""),
@@ -258,6 +280,25 @@ mod tests {
             d.to_string(),
             "error: unknown key `resolutoin`, did you mean `resolution`?\n  \
              --> rigs/bad.toml:7:1\n   |\n 7 | resolutoin = [1280, 720]\n   | ^^^^^^^^^^\n"
+        );
+    }
+
+    #[test]
+    fn long_lines_are_cut_around_the_span() {
+        let line = format!("a = [{}", "[".repeat(10_000));
+        let text: Arc<str> = line.clone().into();
+        let d = Diagnostic::new("deep.toml", Some(text), Some(5000..5001), "too deep");
+        let s = d.to_string();
+        assert!(s.len() < 700, "{} bytes", s.len());
+        let lines: Vec<&str> = s.lines().collect();
+        assert_eq!(
+            lines[3],
+            format!(" 1 | ...{}...", "[".repeat(MAX_SNIPPET_CHARS))
+        );
+        // The caret sits under byte 5000: 80 characters into the window, after the `...`.
+        assert_eq!(
+            lines[4],
+            format!("   | {}^", " ".repeat(SNIPPET_CONTEXT_CHARS + 3))
         );
     }
 
