@@ -26,9 +26,6 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Validate a rig file and check that its data exists, then print a summary.
-    ///
-    /// Exit codes: 0 valid, 1 invalid rig file or missing/unreadable data, 2 usage error or
-    /// the rig file itself cannot be read.
     #[command(
         after_help = "Exit codes:\n  0  the rig file and its data are valid\n  1  invalid rig file, or missing/unreadable data\n  2  usage error, or the rig file cannot be read (missing, a directory)"
     )]

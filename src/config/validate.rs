@@ -519,6 +519,7 @@ fn check_sources(c: &mut Checker<'_>, rig: &RigFile) {
             }
         }
     }
+    check_shared_data(c, rig);
     if let (Some(sim), Some(rec)) = (simulated.first(), recorded.first()) {
         let span = rec.span();
         c.at(
@@ -541,6 +542,45 @@ fn check_sources(c: &mut Checker<'_>, rig: &RigFile) {
             ),
         )
         .hint("add `[simulation]` with at least `duration_s`");
+    }
+}
+
+/// Two sensors reading the same file (and topic) is a copy-paste slip: each sensor has its
+/// own stream.
+fn check_shared_data(c: &mut Checker<'_>, rig: &RigFile) {
+    /// (path, topic) → (first sensor's name, where it names the stream).
+    type FirstReader<'r> = (&'r Spanned<String>, Range<usize>);
+    let mut seen: HashMap<(String, Option<String>), FirstReader<'_>> = HashMap::new();
+    for s in rig.sensors() {
+        let Some(SourceKind::Path { path, topic, .. }) = s.source.kind() else {
+            continue;
+        };
+        let key = (
+            path.trim_start_matches("./").to_string(),
+            topic.map(|t| t.to_string()),
+        );
+        let at = topic.map_or(path.span(), |t| t.span());
+        match seen.get(&key) {
+            Some((first, first_at)) => {
+                let what = match topic {
+                    Some(t) => format!("topic `{}` of `{}`", t.as_str(), path.as_str()),
+                    None => format!("`{}`", path.as_str()),
+                };
+                let (first_name, first_at) = (first.to_string(), first_at.clone());
+                c.error(
+                    Some(at),
+                    format!(
+                        "sensors `{first_name}` and `{}` both read {what}",
+                        s.name.as_str()
+                    ),
+                )
+                .also(first_at, format!("`{first_name}` reads it here"))
+                .hint("each sensor has its own stream; is this a copy-paste slip?");
+            }
+            None => {
+                seen.insert(key, (s.name, at));
+            }
+        }
     }
 }
 
