@@ -17,6 +17,16 @@ use super::unknown_keys::strip_unknown_keys;
 /// Most diagnostics reported for one file; beyond this the file is most likely not a rig file.
 pub const MAX_DIAGNOSTICS: usize = 50;
 
+/// Top-level keys written as arrays of tables (`[[event_camera]]`).
+const ARRAY_OF_TABLES_KEYS: &[&str] = &[
+    "event_camera",
+    "frame_camera",
+    "lidar",
+    "stereo",
+    "lidar_camera",
+    "capture",
+];
+
 /// The top-level keys of a version 1 rig file, in the order the schema lists them.
 pub const TOP_LEVEL_KEYS: &[&str] = &[
     "version",
@@ -64,6 +74,26 @@ fn check_elements<T: DeserializeOwned>(value: &toml::Spanned<DeValue<'_>>) -> Ve
     }
 }
 
+/// `[event_camera]` written for `[[event_camera]]`: say so instead of "expected an array".
+fn single_table_for_array(
+    file: &Path,
+    text: &Arc<str>,
+    key: &str,
+    value: &toml::Spanned<DeValue<'_>>,
+) -> Option<Diagnostic> {
+    matches!(value.get_ref(), DeValue::Table(_)).then(|| {
+        Diagnostic::new(
+            file,
+            Some(text.clone()),
+            Some(value.span()),
+            format!("`{key}` is a list of tables, but this is a single table"),
+        )
+        .with_help(format!(
+            "write `[[{key}]]` (double brackets), once per entry"
+        ))
+    })
+}
+
 /// Every type and key error of the document, one or more per top-level item.
 fn collect_item_errors(
     file: &Path,
@@ -73,7 +103,14 @@ fn collect_item_errors(
     use super::{camera, capture, lidar, output, pair, simulation, solve, target};
     let mut out = Vec::new();
     for (key, value) in table.get_ref().iter() {
-        let errors: Vec<toml::de::Error> = match key.get_ref().as_ref() {
+        let k: &str = key.get_ref();
+        if ARRAY_OF_TABLES_KEYS.contains(&k)
+            && let Some(d) = single_table_for_array(file, text, k, value)
+        {
+            out.push(d);
+            continue;
+        }
+        let errors: Vec<toml::de::Error> = match k {
             "version" => check_value::<i64>(value).into_iter().collect(),
             "name" | "reference" => check_value::<String>(value).into_iter().collect(),
             "event_camera" => check_elements::<camera::EventCamera>(value),

@@ -100,11 +100,19 @@ fn plain_type_names(message: &str) -> String {
     let Some((head, expected)) = message.rsplit_once(", expected ") else {
         return message.to_string();
     };
+    // TOML words: a serde map is a table, a sequence an array.
+    let head = match head {
+        "invalid type: map" => "invalid type: table",
+        "invalid type: sequence" => "invalid type: array",
+        other => other,
+    };
     let words = match expected {
         "u8" | "u16" | "u32" | "u64" | "usize" => "a non-negative integer",
         "i8" | "i16" | "i32" | "i64" | "isize" => "an integer",
         "f32" | "f64" => "a number",
         "a boolean" | "bool" => "`true` or `false`",
+        "a sequence" => "an array",
+        "a map" => "a table",
         other => other,
     };
     format!("{head}, expected {words}")

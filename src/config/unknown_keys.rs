@@ -52,9 +52,15 @@ struct Walker<'a> {
 }
 
 impl Walker<'_> {
-    fn value(&mut self, value: &mut DeValue<'_>, schema: &Value) {
+    fn value(
+        &mut self,
+        spanned: &mut toml::Spanned<DeValue<'_>>,
+        schema: &Value,
+        key: Option<&str>,
+    ) {
         let root = self.root;
-        match value {
+        let span = spanned.span();
+        match spanned.get_mut() {
             DeValue::Table(table) => {
                 if let Some(obj) = branches(schema, root)
                     .into_iter()
@@ -64,17 +70,53 @@ impl Walker<'_> {
                 }
             }
             DeValue::Array(items) => {
+                self.length(items.len(), span, schema, key);
                 if let Some(item_schema) = branches(schema, root)
                     .into_iter()
                     .find_map(|b| b.get("items"))
                 {
                     for item in items.iter_mut() {
-                        self.value(item.get_mut(), item_schema);
+                        self.value(item, item_schema, None);
                     }
                 }
             }
             _ => {}
         }
+    }
+
+    /// Fixed-size arrays (`[w, h]`, `[x, y, z]`): the toml deserializer ignores extra
+    /// elements, so the length is checked here against the schema's `minItems`/`maxItems`.
+    fn length(
+        &mut self,
+        len: usize,
+        span: std::ops::Range<usize>,
+        schema: &Value,
+        key: Option<&str>,
+    ) {
+        let Some(array) = branches(schema, self.root)
+            .into_iter()
+            .find(|b| b.get("items").is_some())
+        else {
+            return;
+        };
+        let min = array.get("minItems").and_then(Value::as_u64);
+        let max = array.get("maxItems").and_then(Value::as_u64);
+        let len64 = len as u64;
+        let expected = match (min, max) {
+            (Some(lo), Some(hi)) if lo == hi && len64 != lo => format!("{lo} elements"),
+            (Some(lo), _) if len64 < lo => format!("at least {lo} elements"),
+            (_, Some(hi)) if len64 > hi => format!("at most {hi} elements"),
+            _ => return,
+        };
+        let message = match key {
+            Some(k) => format!("`{k}` must have {expected}, found {len}"),
+            None => format!("expected an array of {expected}, found {len}"),
+        };
+        let mut d = Diagnostic::new(self.file, Some(self.text.clone()), Some(span), message);
+        if let Some(desc) = schema.get("description").and_then(Value::as_str) {
+            d.help = Some(desc.split_whitespace().collect::<Vec<_>>().join(" "));
+        }
+        self.out.push(d);
     }
 
     fn table(&mut self, table: &mut DeTable<'_>, schema: &Value) {
@@ -109,8 +151,9 @@ impl Walker<'_> {
             }
         }
         for (key, value) in table.iter_mut() {
-            if let Some(sub) = props.get(key.get_ref().as_ref()) {
-                self.value(value.get_mut(), sub);
+            let k: &str = key.get_ref();
+            if let Some(sub) = props.get(k) {
+                self.value(value, sub, Some(k));
             }
         }
     }
