@@ -180,3 +180,100 @@ impl RigFile {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use crate::config::{LossKind, SourceKind, SourceKindName, TargetShape, load_str};
+
+    const RIG: &str = r#"
+version = 1
+name = "t"
+reference = "os1"
+
+[[event_camera]]
+name = "left"
+resolution = [1280, 720]
+model = "pinhole-radtan"
+source = { mcap = "d.mcap", topic = "/left" }
+
+[[frame_camera]]
+name = "rgb"
+resolution = [1920, 1200]
+model = "pinhole-none"
+source = { images = "rgb/*.png" }
+
+[[lidar]]
+name = "os1"
+source = { pcd_dir = "scans" }
+
+[target]
+kind = "checkerboard"
+inner_corners = [8, 6]
+square_m = 0.05
+"#;
+
+    #[test]
+    fn lidar_camera_pairs_default_to_every_lidar_with_every_camera() {
+        let loaded = load_str(Path::new("dir/rig.toml"), RIG).expect("valid rig");
+        let rig = &loaded.rig;
+        assert_eq!(
+            rig.lidar_camera_pairs(),
+            vec![("os1", "left"), ("os1", "rgb")]
+        );
+        let explicit = format!("{RIG}\n[[lidar_camera]]\nlidar = \"os1\"\ncamera = \"rgb\"\n");
+        let loaded = load_str(Path::new("rig.toml"), &explicit).expect("valid rig");
+        assert_eq!(loaded.rig.lidar_camera_pairs(), vec![("os1", "rgb")]);
+        // `lidar_camera = []` (before the first table) means: no lidar–camera pairs.
+        let empty = RIG.replace(
+            "reference = \"os1\"",
+            "reference = \"os1\"\nlidar_camera = []",
+        );
+        let loaded = load_str(Path::new("rig.toml"), &empty).expect("valid rig");
+        assert!(loaded.rig.lidar_camera_pairs().is_empty());
+    }
+
+    #[test]
+    fn typed_views_and_defaults() {
+        let loaded = load_str(Path::new("dir/rig.toml"), RIG).expect("valid rig");
+        let rig = &loaded.rig;
+        assert_eq!(loaded.base_dir, Path::new("dir"));
+        assert_eq!(loaded.resolve("scans"), Path::new("dir/scans"));
+        assert_eq!(rig.reference_name(), Some("os1"));
+        assert_eq!(
+            rig.target.as_ref().and_then(|t| t.shape()),
+            Some(TargetShape::Checkerboard {
+                inner_corners: [8, 6],
+                square_m: 0.05
+            })
+        );
+        match rig.event_camera[0].source.kind() {
+            Some(SourceKind::Path { kind, path, topic }) => {
+                assert_eq!(kind, SourceKindName::Mcap);
+                assert_eq!(path.as_str(), "d.mcap");
+                assert_eq!(topic.map(|t| t.as_str()), Some("/left"));
+            }
+            other => panic!("{other:?}"),
+        }
+        // Documented defaults.
+        assert_eq!(rig.solve.loss_kind(), LossKind::Huber);
+        assert_eq!(rig.solve.loss_scale(), 1.0);
+        assert_eq!(rig.solve.function_tolerance(), 1e-6);
+        assert_eq!(rig.solve.max_iterations(), 50);
+        assert_eq!(rig.lidar[0].min_range_m(), 0.5);
+        assert_eq!(rig.lidar[0].intensity_field(), "intensity");
+        assert_eq!(rig.event_camera[0].line_detection.window_ms(), 50.0);
+        assert_eq!(rig.event_camera[0].line_detection.c_z_px_per_s(), 5000.0);
+        // Spans point at the value's text.
+        let name = &rig.event_camera[0].name;
+        assert_eq!(&RIG[name.span()], "\"left\"");
+    }
+
+    #[test]
+    fn a_single_sensor_is_its_own_reference() {
+        let one = "version = 1\nname = \"one\"\n[[lidar]]\nname = \"l\"\nsource = { kitti_dir = \"v\" }\n";
+        let loaded = load_str(Path::new("r.toml"), one).expect("valid rig");
+        assert_eq!(loaded.rig.reference_name(), Some("l"));
+    }
+}
