@@ -17,6 +17,18 @@ use super::span::Spanned;
 /// with `mcap` and `rosbag2` only.
 #[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(extend("oneOf" = [
+    { "required": ["mcap", "topic"] },
+    { "required": ["rosbag2", "topic"] },
+    { "required": ["raw"] },
+    { "required": ["dat"] },
+    { "required": ["aedat4"] },
+    { "required": ["text"] },
+    { "required": ["images"] },
+    { "required": ["pcd_dir"] },
+    { "required": ["kitti_dir"] },
+    { "required": ["simulate"] }
+]))]
 pub struct DataSource {
     /// An MCAP recording (ROS 2 CDR messages); needs `topic`.
     pub mcap: Option<Spanned<String>>,
