@@ -235,3 +235,14 @@ mod properties {
         }
     }
 }
+
+#[test]
+fn crlf_line_endings_render_like_lf() {
+    let path = Path::new(DIR).join("38-many-problems.toml");
+    let lf = std::fs::read_to_string(&path).expect("bad rig");
+    let crlf = lf.replace('\n', "\r\n");
+    let got = config::load_str(&path, &crlf).unwrap_err().to_string();
+    let want = config::load_str(&path, &lf).unwrap_err().to_string();
+    assert_eq!(got, want);
+    assert!(!got.contains('\r'));
+}
