@@ -103,7 +103,7 @@ fn json_summary_of_the_demo_rig() {
     assert_eq!(out.status.code(), Some(0));
     let v: Value = serde_json::from_slice(&out.stdout).expect("--json prints JSON");
     assert_eq!(v["valid"], Value::Bool(true));
-    assert_eq!(v["summary"]["reference"], "evk4_left");
+    assert_eq!(v["summary"]["reference"], "os1");
     let sensors = v["summary"]["sensors"].as_array().expect("sensors");
     assert_eq!(sensors.len(), 3);
     assert_eq!(sensors[0]["resolution"], serde_json::json!([1280, 720]));
