@@ -32,12 +32,15 @@ pub(super) fn check_sources(c: &mut Checker<'_>, rig: &RigFile) {
             }
             1 => kinds[0],
             n => {
-                let keys: Vec<&str> = kinds.iter().map(|k| k.name().key()).collect();
+                let keys: Vec<String> = kinds
+                    .iter()
+                    .map(|k| format!("`{}`", k.name().key()))
+                    .collect();
                 c.at(
                     s.source,
                     format!(
                         "{what} `{name}`: the source has {n} kinds ({}); give exactly one",
-                        one_of(&keys)
+                        keys.join(" and ")
                     ),
                 );
                 continue;
@@ -56,7 +59,11 @@ pub(super) fn check_sources(c: &mut Checker<'_>, rig: &RigFile) {
             };
             c.error(
                 Some(span),
-                format!("{what} `{name}` cannot read a `{}` source", kn.key()),
+                format!(
+                    "{what} `{name}` cannot read {} `{}` source",
+                    article(kn.key()),
+                    kn.key()
+                ),
             )
             .hint(help);
             continue;
