@@ -136,6 +136,24 @@ pub(super) fn check_captures(
                             ),
                         );
                     }
+                    // Mutual information compares a still lidar scan with still events.
+                    if let Some(sim) = &rig.simulation {
+                        let [start, end] = *cap.span_s;
+                        if let Some(m) = sim.motion.iter().find(|m| {
+                            *m.kind != crate::config::simulation::MotionKind::Static
+                                && m.span_s[0] < end
+                                && start < m.span_s[1]
+                        }) {
+                            c.at(
+                                u,
+                                format!(
+                                    "capture `{cn}` uses `mutual_information`, but the simulated rig moves within its span [{start}, {end}] s"
+                                ),
+                            )
+                            .also(m.span_s.span(), "the rig moves here")
+                            .hint("mutual information needs the rig to stand still; move the capture into a static segment");
+                        }
+                    }
                 }
             }
         }
