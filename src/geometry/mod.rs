@@ -4,6 +4,8 @@
 //! Conventions: `T_a_b` maps points from frame b into frame a; perturbations are on the right,
 //! `T ⊕ ξ = T · exp(ξ)` with `ξ = [ρ; φ]` (translation first).
 
+#![warn(missing_docs)]
+
 pub mod camera;
 pub mod lie_group;
 pub mod line_image;

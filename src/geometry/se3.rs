@@ -41,6 +41,10 @@ impl SE3 {
         translation: Vector3::new(0.0, 0.0, 0.0),
     };
 
+    /// Names of the tangent coordinates `ξ = [ρ; φ]`, for reports and observability
+    /// (translation in metres along the body axes, rotation in radians about them).
+    pub const TANGENT_NAMES: [&'static str; 6] = ["tx", "ty", "tz", "rx", "ry", "rz"];
+
     /// From a rotation and a translation: `p ↦ R p + t`.
     pub fn from_parts(rotation: SO3, translation: Vector3<f64>) -> Self {
         SE3 {

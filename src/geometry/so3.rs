@@ -52,6 +52,9 @@ impl SO3 {
         q: UnitQuaternion::new_unchecked(Quaternion::new(1.0, 0.0, 0.0, 0.0)),
     };
 
+    /// Names of the tangent coordinates `φ` (radians about the body axes), for reports.
+    pub const TANGENT_NAMES: [&'static str; 3] = ["rx", "ry", "rz"];
+
     /// From a unit quaternion (any sign; `q` and `−q` are the same rotation).
     pub fn from_quaternion(q: UnitQuaternion<f64>) -> Self {
         SO3 { q }
