@@ -9,7 +9,9 @@
 
 use nalgebra::{Matrix2, Vector2};
 
-use super::{CameraError, CameraModel, DistortionJacobian, Pinhole, check_params};
+use super::{
+    CameraError, CameraModel, DistortionJacobian, Pinhole, check_params, undistort_newton,
+};
 
 /// Kalibr name of this model.
 pub const KALIBR_NAME: &str = "pinhole-radtan";
@@ -47,6 +49,38 @@ impl PinholeRadtan {
     pub fn coefficients(&self) -> &[f64; 5] {
         &self.dist
     }
+
+    /// Whether the radial part `r ↦ r(1 + k₁r² + k₂r⁴ + k₃r⁶)` is increasing on
+    /// `r² ∈ [0, r2_max]`, i.e. `g(u) = 1 + 3k₁u + 5k₂u² + 7k₃u³ > 0` there. Exact: `g` is
+    /// checked at the end of the interval and at its interior critical points (the roots of
+    /// the quadratic `g'`). Points beyond the first fold of the radial map are not images of
+    /// a physical lens, even when the polynomial has another preimage further out.
+    pub fn radial_monotonic_up_to(&self, r2_max: f64) -> bool {
+        let [k1, k2, _, _, k3] = self.dist;
+        let g = |u: f64| 1.0 + u * (3.0 * k1 + u * (5.0 * k2 + u * 7.0 * k3));
+        if g(r2_max).is_nan() || g(r2_max) <= 0.0 {
+            return false;
+        }
+        // g'(u) = 3k₁ + 10k₂u + 21k₃u².
+        let (a, b, c) = (21.0 * k3, 10.0 * k2, 3.0 * k1);
+        let mut roots = [f64::NAN; 2];
+        if a == 0.0 {
+            if b != 0.0 {
+                roots[0] = -c / b;
+            }
+        } else {
+            let disc = b * b - 4.0 * a * c;
+            if disc >= 0.0 {
+                // Numerically stable quadratic roots.
+                let q = -0.5 * (b + b.signum() * disc.sqrt());
+                roots = [q / a, if q != 0.0 { c / q } else { f64::NAN }];
+            }
+        }
+        roots
+            .iter()
+            .filter(|u| u.is_finite() && **u > 0.0 && **u < r2_max)
+            .all(|&u| g(u) > 0.0)
+    }
 }
 
 impl CameraModel for PinholeRadtan {
@@ -64,6 +98,21 @@ impl CameraModel for PinholeRadtan {
 
     fn distortion(&self) -> &[f64] {
         &self.dist
+    }
+
+    /// [`undistort_newton`], then a check that the solution lies before the first fold of the
+    /// radial map ([`PinholeRadtan::radial_monotonic_up_to`]): a preimage on a later,
+    /// increasing branch of the polynomial is reported as [`CameraError::NotInvertible`].
+    fn undistort(&self, xd: &Vector2<f64>) -> Result<Vector2<f64>, CameraError> {
+        let xn = undistort_newton(self, xd)?;
+        if !self.radial_monotonic_up_to(xn.norm_squared()) {
+            return Err(CameraError::NotInvertible {
+                model: KALIBR_NAME,
+                normalized: [xd.x, xd.y],
+                pixel: None,
+            });
+        }
+        Ok(xn)
     }
 
     fn distort(&self, xn: &Vector2<f64>) -> Vector2<f64> {
@@ -202,6 +251,40 @@ mod tests {
     fn jacobians_match_central_differences() {
         camera_tests::check_jacobians_random(&evk4_like());
         camera_tests::check_jacobians_random(&wide());
+    }
+
+    #[test]
+    fn preimages_beyond_the_first_fold_are_rejected() {
+        // g(u) = 1 − 1.8u + 0.5u²: increasing radial map up to u = 0.686 (r_d = 0.526), then
+        // decreasing to u = 2.914 (r = 1.707), then increasing again. r_d = 2.5 has a preimage
+        // only on the third branch (r ≈ 2.45), which Newton from x₀ = x_d finds — and which no
+        // physical lens produces.
+        let cam =
+            PinholeRadtan::from_params(&[500.0, 500.0, 320.0, 240.0, -0.6, 0.1, 0.0, 0.0, 0.0])
+                .expect("valid");
+        assert!(cam.radial_monotonic_up_to(0.6));
+        assert!(!cam.radial_monotonic_up_to(0.7));
+        assert!(!cam.radial_monotonic_up_to(4.0), "later increasing branch");
+        let xd = Vector2::new(2.5, 0.0);
+        let far = undistort_newton(&cam, &xd).expect("Newton converges on the third branch");
+        assert!(far.norm() > 1.707 && (cam.distort(&far) - xd).norm() < 1e-12);
+        let res = cam.undistort(&xd);
+        assert!(
+            matches!(res, Err(CameraError::NotInvertible { .. })),
+            "{res:?}"
+        );
+        // Past the first fold without any preimage Newton itself fails.
+        assert!(cam.undistort(&Vector2::new(0.6, 0.0)).is_err());
+        // Before the fold everything inverts.
+        let ok = cam
+            .undistort(&Vector2::new(0.5, 0.0))
+            .expect("first branch");
+        assert!(ok.norm() < 0.83);
+        // Monotonic lenses: positive k1, or any lens with no interior critical point.
+        let pos =
+            PinholeRadtan::from_params(&[500.0, 500.0, 320.0, 240.0, 0.2, 0.1, 0.0, 0.0, 0.0])
+                .expect("valid");
+        assert!(pos.radial_monotonic_up_to(100.0));
     }
 
     #[test]
