@@ -50,6 +50,16 @@ impl PinholeEqui {
         &self.dist
     }
 
+    /// Whether `θ ↦ θ_d(θ)` is increasing on `[0, theta_max]`: `dθ_d/dθ > 0` at the end and
+    /// on a 64-interval grid (a dip between grid points would need coefficients of order 10³,
+    /// far outside any lens). A solution past the first fold is not a physical ray.
+    pub fn monotonic_up_to(&self, theta_max: f64) -> bool {
+        (0..=64).all(|i| {
+            let (_, d) = self.theta_d(theta_max * f64::from(i) / 64.0);
+            d > 0.0
+        })
+    }
+
     /// `θ_d(θ)` and `dθ_d/dθ = 1 + 3k₁θ² + 5k₂θ⁴ + 7k₃θ⁶ + 9k₄θ⁸`.
     fn theta_d(&self, theta: f64) -> (f64, f64) {
         let [k1, k2, k3, k4] = self.dist;
@@ -148,7 +158,11 @@ impl CameraModel for PinholeEqui {
             let (td, dtd) = self.theta_d(theta);
             residual = td - target;
             if residual.abs() <= UNDISTORT_TOLERANCE {
-                if dtd.is_nan() || dtd <= 0.0 || !(0.0..half_pi).contains(&theta) {
+                if dtd.is_nan()
+                    || dtd <= 0.0
+                    || !(0.0..half_pi).contains(&theta)
+                    || !self.monotonic_up_to(theta)
+                {
                     return Err(not_invertible());
                 }
                 let scale = theta.tan() / target;
@@ -235,6 +249,26 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn solutions_past_the_first_fold_are_rejected() {
+        // θ_d = θ(1 − 1.2θ² + 0.5θ⁴): increasing up to θ = 0.613 (θ_d = 0.38), decreasing to
+        // θ = 1.032, increasing again up to 90°. θ_d = 1.2 has a preimage only on that third
+        // branch (θ ≈ 1.49), where Newton from θ₀ = θ_d converges — not a physical ray.
+        let cam = PinholeEqui::from_params(&[600.0, 600.0, 640.0, 360.0, -1.2, 0.5, 0.0, 0.0])
+            .expect("valid");
+        assert!(cam.monotonic_up_to(0.6));
+        assert!(!cam.monotonic_up_to(0.7));
+        let res = cam.undistort(&Vector2::new(1.2, 0.0));
+        assert!(
+            matches!(res, Err(CameraError::NotInvertible { .. })),
+            "{res:?}"
+        );
+        let ok = cam
+            .undistort(&Vector2::new(0.3, 0.0))
+            .expect("first branch");
+        assert!((cam.distort(&ok) - Vector2::new(0.3, 0.0)).norm() < 1e-12);
     }
 
     #[test]
