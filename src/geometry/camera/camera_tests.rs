@@ -119,3 +119,62 @@ pub(crate) fn check_jacobians_random<M: CameraModel>(cam: &M) {
             .is_none()
     );
 }
+
+mod properties {
+    use super::*;
+    use crate::geometry::camera::Camera;
+    use proptest::prelude::*;
+
+    fn radtan() -> impl Strategy<Value = Vec<f64>> {
+        (
+            200.0..2000.0f64,
+            0.9..1.1f64,
+            (
+                -0.6..0.6f64,
+                -0.3..0.3f64,
+                -0.01..0.01f64,
+                -0.01..0.01f64,
+                -0.1..0.1f64,
+            ),
+        )
+            .prop_map(|(f, aspect, (k1, k2, p1, p2, k3))| {
+                vec![f, f * aspect, 640.0, 360.0, k1, k2, p1, p2, k3]
+            })
+    }
+
+    fn equi() -> impl Strategy<Value = Vec<f64>> {
+        (
+            200.0..2000.0f64,
+            (-0.1..0.1f64, -0.05..0.05f64, -0.02..0.02f64, -0.01..0.01f64),
+        )
+            .prop_map(|(f, (k1, k2, k3, k4))| vec![f, f, 640.0, 360.0, k1, k2, k3, k4])
+    }
+
+    fn check(model: &str, params: &[f64], u: f64, v: f64) -> Result<(), TestCaseError> {
+        let cam = Camera::from_kalibr(model, params).expect("valid parameters");
+        let px = Vector2::new(u, v);
+        // Either an honest error or a bearing that reprojects onto the pixel.
+        if let Ok(bearing) = cam.unproject(&px) {
+            prop_assert!(bearing.z > 0.0 && (bearing.norm() - 1.0).abs() < 1e-12);
+            let back = cam.project(&bearing).expect("bearing in front");
+            prop_assert!(
+                (back - px).norm() < 1e-6,
+                "{model} {params:?}: ({u}, {v}) -> {back}"
+            );
+        }
+        Ok(())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+        #[test]
+        fn radtan_unproject_round_trips_or_errors(p in radtan(), u in -500.0..1800.0f64, v in -500.0..1200.0f64) {
+            check("pinhole-radtan", &p, u, v)?;
+        }
+
+        #[test]
+        fn equi_unproject_round_trips_or_errors(p in equi(), u in -2000.0..3300.0f64, v in -2000.0..2700.0f64) {
+            check("pinhole-equi", &p, u, v)?;
+        }
+    }
+}

@@ -194,7 +194,18 @@ impl Factor for LineReprojectionFactor {
         let d_c = r_ct * dir_t;
 
         let n_intr = self.model.num_params();
+        debug_assert_eq!(
+            residual.len(),
+            self.observed.len(),
+            "residual sized by residual_dim"
+        );
         let mut jacobians = jacobians;
+        if let Some(jac) = jacobians.as_deref() {
+            debug_assert_eq!(jac.len(), self.keys.len(), "one Jacobian block per key");
+            debug_assert!(
+                jac[0].ncols() == n_intr && jac.iter().all(|j| j.nrows() == residual.len())
+            );
+        }
         for (i, o) in self.observed.iter().enumerate() {
             let foot = closest_point_on_line_image(&camera, &a_c, &d_c, o).map_err(|e| {
                 FactorError::Undefined(format!(
