@@ -512,6 +512,155 @@ mod tests {
         }
     }
 
+    /// The factor is enough to calibrate: a dense Gauss–Newton (with a tiny Levenberg term) over
+    /// intrinsics + distortion and 8 target poses, on the 12 edges of a 0.6×0.4×0.3 m box seen
+    /// noise-free by one 1280x720 camera, recovers every parameter from a start 5 % off in
+    /// focal length, without distortion, and 3° / 3 cm off in pose (views 2.6–2.7 m away).
+    #[test]
+    fn gauss_newton_on_box_edges_recovers_the_camera() {
+        use crate::geometry::LieGroup;
+        let kind = CameraModelKind::PinholeRadtan;
+        let truth = intrinsics_for(kind);
+        let camera = kind.build(&truth).expect("valid");
+        let (x, y, z) = (0.6, 0.4, 0.3);
+        let c = |i: u8| {
+            Vector3::new(
+                if i & 1 == 0 { -x / 2.0 } else { x / 2.0 },
+                if i & 2 == 0 { -y / 2.0 } else { y / 2.0 },
+                if i & 4 == 0 { 0.0 } else { z },
+            )
+        };
+        let edges: Vec<[Vector3<f64>; 2]> = (0u8..8)
+            .flat_map(|i| [1u8, 2, 4].map(move |bit| (i, i | bit)))
+            .filter(|(i, j)| i != j)
+            .map(|(i, j)| [c(i), c(j)])
+            .collect();
+        assert_eq!(edges.len(), 12);
+        let views: Vec<SE3> = (0..8)
+            .map(|v| {
+                let a = f64::from(v);
+                // T_cam_target: ~2 m in front, seen from different directions.
+                SE3::from_xyz_rpy_deg(
+                    [
+                        0.1 * (a - 3.5) / 3.5,
+                        0.05 * (a % 3.0 - 1.0),
+                        2.6 + 0.1 * (a % 2.0),
+                    ],
+                    [
+                        180.0 + 25.0 * (a * 0.7).sin(),
+                        25.0 * (a * 1.3).cos(),
+                        40.0 * a,
+                    ],
+                )
+            })
+            .collect();
+        let mut factors = Vec::new();
+        for (v, t_ct) in views.iter().enumerate() {
+            for edge in &edges {
+                let obs: Vec<Vector2<f64>> = [0.1, 0.4, 0.6, 0.9]
+                    .iter()
+                    .map(|&s| {
+                        camera
+                            .project(&t_ct.act(&(edge[0] + (edge[1] - edge[0]) * s)))
+                            .expect("front")
+                    })
+                    .collect();
+                assert!(
+                    obs.iter()
+                        .all(|o| (0.0..1280.0).contains(&o.x) && (0.0..720.0).contains(&o.y)),
+                    "view {v} sees the box"
+                );
+                factors.push(
+                    LineReprojectionFactor::new(
+                        kind,
+                        Key::intrinsics("cam0"),
+                        None,
+                        Key::TargetPose(v as u32),
+                        *edge,
+                        obs,
+                    )
+                    .expect("valid"),
+                );
+            }
+        }
+        // Perturbed start.
+        let mut values = Values::new();
+        let mut start = truth.clone();
+        start[0] *= 1.05;
+        start[1] *= 1.05;
+        start[4..].iter_mut().for_each(|k| *k = 0.0);
+        values.insert(Key::intrinsics("cam0"), DVector::from_vec(start));
+        for (v, t) in views.iter().enumerate() {
+            let nudge = Vector6::new(0.03, -0.02, 0.03, 0.05, -0.04, 0.03);
+            values.insert(Key::TargetPose(v as u32), t.plus(&nudge));
+        }
+        let keys: Vec<Key> = values.keys().cloned().collect();
+        let offsets: Vec<usize> = keys
+            .iter()
+            .scan(0, |acc, k| {
+                let o = *acc;
+                *acc += values.get_dyn(k).expect("present").tangent_dim();
+                Some(o)
+            })
+            .collect();
+        let n = 9 + 6 * views.len();
+        let m: usize = factors.iter().map(|f| f.residual_dim()).sum();
+        let mut cost = f64::INFINITY;
+        for _ in 0..30 {
+            let mut jac = DMatrix::zeros(m, n);
+            let mut res = DVector::zeros(m);
+            let mut row = 0;
+            for f in &factors {
+                let (r, js) = evaluate(f, &values, true);
+                res.rows_mut(row, r.len()).copy_from(&r);
+                for (k, j) in f.keys().iter().zip(&js) {
+                    let col = offsets[keys.iter().position(|x| x == k).expect("known key")];
+                    jac.view_mut((row, col), (j.nrows(), j.ncols()))
+                        .copy_from(j);
+                }
+                row += r.len();
+            }
+            cost = 0.5 * res.norm_squared();
+            if cost < 1e-20 {
+                break;
+            }
+            let jtj = jac.transpose() * &jac;
+            let mut damped = jtj.clone();
+            for i in 0..n {
+                damped[(i, i)] += 1e-9 * jtj[(i, i)];
+            }
+            let step = damped
+                .cholesky()
+                .expect("positive definite")
+                .solve(&(-(jac.transpose() * &res)));
+            for (k, &o) in keys.iter().zip(&offsets) {
+                let d = values.get_dyn(k).expect("present").tangent_dim();
+                values.retract_in_place(k, &step.as_slice()[o..o + d]);
+            }
+        }
+        let est = values
+            .get::<DVector<f64>>(&Key::intrinsics("cam0"))
+            .expect("vector");
+        assert!(cost < 1e-16, "final cost {cost:e}");
+        for (i, name) in kind.param_names().iter().enumerate() {
+            let tol = if i < 4 { 1e-6 * truth[i].abs() } else { 1e-6 };
+            assert!(
+                (est[i] - truth[i]).abs() < tol,
+                "{name}: {} vs {}",
+                est[i],
+                truth[i]
+            );
+        }
+        for (v, t) in views.iter().enumerate() {
+            let e = values
+                .get::<SE3>(&Key::TargetPose(v as u32))
+                .expect("pose")
+                .minus(t)
+                .norm();
+            assert!(e < 1e-8, "view {v} pose error {e:e}");
+        }
+    }
+
     #[test]
     fn mono_factor_has_two_keys_and_invalid_inputs_are_rejected() {
         let mut rng = SplitMix(5);
