@@ -9,8 +9,8 @@
 //! $$ s \leftarrow s + \frac{q'(s)^\top (o - q(s))}{\|q'(s)\|^2}, \qquad
 //!    q'(s) = \frac{\partial \pi}{\partial p}\Big|_{A + sD} D $$
 //!
-//! started from the closed-form minimiser of the algebraic (pinhole, undistorted) error, which
-//! is already within a fraction of a pixel for realistic distortion. At the foot `s*` the
+//! started from the closed-form minimiser of the algebraic (pinhole) error of the observation
+//! after one fixed-point undistortion step; 2–4 iterations then reach 1e-7 px. At the foot `s*` the
 //! signed distance is `r = nᵀ(o − q(s*))` with `n` the unit normal `(−q'_y, q'_x)/‖q'‖`, and by
 //! the envelope theorem (`n ⊥ q'`, `o − q(s*) ∥ n`) its derivative with respect to any
 //! parameter `θ` of the camera or the line is simply
@@ -25,9 +25,10 @@ use super::camera::{CameraModel, Projection};
 
 /// Iteration limit of [`closest_point_on_line_image`]; it typically converges in 2–4.
 pub const FOOT_MAX_ITERATIONS: usize = 30;
-/// Convergence test of [`closest_point_on_line_image`]: the foot moved less than this many
-/// pixels (`|Δs| · ‖q'‖`).
-pub const FOOT_TOLERANCE_PX: f64 = 1e-9;
+/// Convergence test of [`closest_point_on_line_image`]: the next step would move the foot by
+/// less than this many pixels (`|Δs| · ‖q'‖`). The distance is stationary in `s` at the foot,
+/// so stopping one step early changes it by only `O(κ Δ²)` (`κ` the curvature): `~1e-14` px.
+pub const FOOT_TOLERANCE_PX: f64 = 1e-7;
 
 /// Why the distance of a pixel to a line image is undefined.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
@@ -64,6 +65,8 @@ pub struct LineImageFoot {
     /// The signed distance `nᵀ(o − q(s*))`, pixels. Positive when `o` lies to the left of the
     /// image of `D` (in the image's x-right, y-down axes: counter-clockwise of `q'` by 90°).
     pub distance: f64,
+    /// Gauss–Newton iterations used (the last one only verifies convergence).
+    pub iterations: usize,
 }
 
 /// The closest point to `observed` (pixels) on the image of the line `A + s D` (camera
@@ -76,7 +79,10 @@ pub fn closest_point_on_line_image<C: CameraModel>(
 ) -> Result<LineImageFoot, LineImageError> {
     // Start: the s minimising the algebraic error ‖(A_xy + s D_xy) − y (A_z + s D_z)‖² with y
     // the (still distorted) normalized observation; exact for an undistorted pinhole.
-    let y = camera.pinhole().to_normalized(observed);
+    // One fixed-point step of undistortion, y = 2x_d − distort(x_d), removes the first-order
+    // distortion from the start (one `distort`, no iteration).
+    let xd = camera.pinhole().to_normalized(observed);
+    let y = xd * 2.0 - camera.distort(&xd);
     let w = Vector2::new(d.x - y.x * d.z, d.y - y.y * d.z);
     let v = Vector2::new(y.x * a.z - a.x, y.y * a.z - a.y);
     let ww = w.norm_squared();
@@ -85,7 +91,7 @@ pub fn closest_point_on_line_image<C: CameraModel>(
     }
     let mut s = w.dot(&v) / ww;
     let mut step_px = f64::INFINITY;
-    for _ in 0..FOOT_MAX_ITERATIONS {
+    for iteration in 1..=FOOT_MAX_ITERATIONS {
         let point = a + d * s;
         if point.z.is_nan() || point.z <= 0.0 {
             return Err(LineImageError::BehindCamera { z: point.z });
@@ -110,6 +116,7 @@ pub fn closest_point_on_line_image<C: CameraModel>(
                 projection,
                 normal,
                 distance: normal.dot(&residual),
+                iterations: iteration,
             });
         }
         s += ds;
@@ -171,6 +178,12 @@ mod tests {
             assert!(foot.distance.abs() <= offset.norm() + 1e-9);
             // An observation on the curve has zero distance.
             let zero = closest_point_on_line_image(&cam, &a, &d, &on_curve).expect("defined");
+            assert!(
+                foot.iterations <= 6 && zero.iterations <= 6,
+                "{} {}",
+                foot.iterations,
+                zero.iterations
+            );
             assert!(zero.distance.abs() < 1e-8);
         }
     }
