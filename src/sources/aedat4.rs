@@ -320,7 +320,11 @@ impl Aedat4Source {
                 .read_to_end(&mut self.decompressed)
                 .map(|_| ()),
             Compression::Zstd => zstd::stream::read::Decoder::new(&self.compressed[..])
-                .and_then(|d| d.take(limit).read_to_end(&mut self.decompressed))
+                .and_then(|mut d| {
+                    // A hostile frame may declare a huge window; 32 MiB covers any packet.
+                    d.window_log_max(25)?;
+                    d.take(limit).read_to_end(&mut self.decompressed)
+                })
                 .map(|_| ()),
         };
         r.map_err(|e| self.corrupt(at, format!("packet does not decompress: {e}")))?;
