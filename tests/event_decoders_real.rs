@@ -243,3 +243,36 @@ fn aedat4_matches_counts_and_time_range() {
     );
     assert_eq!(r.counts(), c);
 }
+
+/// The format is found from the content when the extension says nothing.
+#[test]
+fn open_event_file_sniffs_content() {
+    let cases = [
+        ("expelliarmus_evt/evt3_sample.raw", EventFormat::Evt3),
+        ("expelliarmus_evt/evt2_sample.raw", EventFormat::Evt2),
+        ("tonic_aedat4/sample_ncars.dat", EventFormat::Dat),
+        ("tonic_aedat4/sample.aedat4", EventFormat::Aedat4),
+        (
+            "ecd_rotation_slices_tubrip/poster_rotation/events.txt",
+            EventFormat::EcdText,
+        ),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    for (i, (rel, format)) in cases.into_iter().enumerate() {
+        let Some(src) = data_file(rel) else {
+            return;
+        };
+        let p = dir.path().join(format!("recording{i}.bin"));
+        std::fs::copy(&src, &p).unwrap();
+        let mut s = open_event_file(&p).unwrap();
+        assert_eq!(s.format(), format, "{rel}");
+        assert!(s.next_chunk().unwrap().is_some(), "{rel}");
+    }
+    let p = dir.path().join("garbage.bin");
+    std::fs::write(&p, b"\x00\x01\x02 not events").unwrap();
+    let e = open_event_file(&p).err().expect("garbage is refused");
+    assert!(
+        e.to_string().contains("garbage.bin") && e.to_string().contains("expected"),
+        "{e}"
+    );
+}

@@ -2,7 +2,7 @@
 //!
 //! The reader never holds more than one block of the body (64 KiB of EVT 3.0, at most
 //! 393 216 events even if every word were a full VECT_12; 1 MiB of EVT 2.0) plus the chunk
-//! decoded from it. Seeking goes through [`IndexedStream`]: the decoder state is saved at
+//! decoded from it. Seeking goes through an indexed stream (`seek_index.rs`): the decoder state is saved at
 //! every block boundary, so returning to a time already read costs one block.
 //!
 //! The header is checked against the body: coordinates beyond the stated geometry, or words
