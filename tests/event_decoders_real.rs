@@ -161,7 +161,7 @@ fn ecd_text_matches_counts_and_first_last() {
         let mut s = open_event_file(&path).unwrap();
         assert_eq!(s.format(), EventFormat::EcdText, "{seq}");
         assert_eq!(s.resolution(), None);
-        let all = read_all(s.as_mut());
+        let all = rigcal::sources::read_all(s.as_mut()).unwrap();
         assert_eq!(all.len(), n, "{seq}");
         assert_eq!(all.t_ns[0], first, "{seq}");
         assert_eq!(*all.t_ns.last().unwrap(), last, "{seq}");

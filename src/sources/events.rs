@@ -66,6 +66,15 @@ impl EventChunk {
         self.polarity.push(polarity);
     }
 
+    /// Appends all events and triggers of `other`.
+    pub fn append(&mut self, other: &EventChunk) {
+        self.x.extend_from_slice(&other.x);
+        self.y.extend_from_slice(&other.y);
+        self.t_ns.extend_from_slice(&other.t_ns);
+        self.polarity.extend_from_slice(&other.polarity);
+        self.triggers.extend_from_slice(&other.triggers);
+    }
+
     /// Removes all events and triggers, keeping the allocations.
     pub fn clear(&mut self) {
         self.x.clear();
@@ -163,6 +172,17 @@ pub trait EventStream: Send {
     /// seek to a time already passed costs one block of decoding; a seek beyond the indexed
     /// part decodes forward from the last indexed block (it never restarts from the file start).
     fn seek(&mut self, t_ns: i64) -> Result<(), SourceError>;
+}
+
+/// Reads the rest of `stream` into one chunk (memory grows with the recording: for long
+/// recordings iterate with [`EventStream::read_chunk`] instead).
+pub fn read_all(stream: &mut dyn EventStream) -> Result<EventChunk, SourceError> {
+    let mut all = EventChunk::default();
+    let mut chunk = EventChunk::default();
+    while stream.read_chunk(&mut chunk)? {
+        all.append(&chunk);
+    }
+    Ok(all)
 }
 
 /// Opens an event recording, choosing the reader from the file's first bytes (and, for `%`

@@ -19,5 +19,5 @@ pub mod synthetic_events;
 pub use error::{DecodeError, SourceError};
 pub use events::{
     EventChunk, EventFormat, EventStream, MAX_CHUNK_EVENTS, Resolution, TriggerEvent,
-    open_event_file,
+    open_event_file, read_all,
 };
