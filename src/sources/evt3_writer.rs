@@ -135,12 +135,17 @@ impl Evt3Encoder {
         // Validate first so that a failing chunk writes nothing.
         let mut check = self.clone();
         let mut ti = 0;
+        let mut last_checked = None;
         for i in 0..n {
             while ti < chunk.triggers.len() && chunk.triggers[ti].t_ns <= chunk.t_ns[i] {
                 check.check_trigger(&chunk.triggers[ti], ti)?;
+                last_checked = None;
                 ti += 1;
             }
-            check.last_us = check.check_time(chunk.t_ns[i], || i.to_string())?;
+            if last_checked != Some(chunk.t_ns[i]) {
+                check.last_us = check.check_time(chunk.t_ns[i], || i.to_string())?;
+                last_checked = Some(chunk.t_ns[i]);
+            }
             if chunk.x[i] >= self.width || chunk.y[i] >= self.height {
                 return Err(EncodeError {
                     index: i.to_string(),
@@ -171,12 +176,14 @@ impl Evt3Encoder {
                 word(out, y);
                 self.y = Some(y);
             }
-            // The run: same µs, row and polarity, strictly increasing x.
+            // The run: same µs, row and polarity, strictly increasing x (times are sorted, so
+            // "same µs" is "before the next µs").
+            let next_us_ns = (us + 1) * 1000;
             let mut j = i + 1;
             while j < n
                 && chunk.y[j] == y
                 && chunk.polarity[j] == p
-                && chunk.t_ns[j].div_euclid(1000) == us
+                && chunk.t_ns[j] < next_us_ns
                 && chunk.x[j] > chunk.x[j - 1]
                 && chunk
                     .triggers

@@ -7,7 +7,9 @@
 //! - `% geometry 1280x720`, or `% width` / `% height` lines;
 //! - else the plugin name, with the table of OpenEB's RAW-file plugin map
 //!   (`hal_plugin_gen3*` / `gen31*` → 640x480, `gen4*` / `gen41*` / `imx636*` → 1280x720,
-//!   `genx320` / `imx320` → 320x320); `hal_plugin_gen3*` (FX3 and EVK2) implies EVT 2.0.
+//!   `genx320` / `imx320` → 320x320); `hal_plugin_gen3*` and the Gen 3.1 FX3 / EVK2 plugins
+//!   imply EVT 2.0 (the only encoding they have), `imx636` plugins EVT 3.0 (their default);
+//!   other plugins support both, so the file must say which.
 //!
 //! Headers that contradict themselves (`% format EVT2` with `% evt 3.0`, two geometries) are
 //! errors naming the line.
@@ -251,6 +253,7 @@ pub fn parse_raw_header(bytes: &[u8]) -> Result<RawHeader, DecodeError> {
             {
                 EventFormat::Evt2
             }
+            Some(p) if p.contains("imx636") => EventFormat::Evt3,
             _ => {
                 return Err(DecodeError::new(
                     0,
@@ -304,6 +307,12 @@ mod tests {
         assert_eq!(h.body_offset, 55);
         let h = parse_raw_header(b"% plugin_name hal_plugin_gen3_fx3\n% evt 2.0\n").unwrap();
         assert_eq!((h.format, h.resolution.width), (EventFormat::Evt2, 640));
+        let h = parse_raw_header(b"% plugin_name hal_plugin_gen3_fx3\n").unwrap();
+        assert_eq!(h.format, EventFormat::Evt2);
+        let h = parse_raw_header(b"% plugin_name hal_plugin_imx636_evk4\n").unwrap();
+        assert_eq!((h.format, h.resolution.height), (EventFormat::Evt3, 720));
+        let e = parse_raw_header(b"% plugin_name hal_plugin_gen41_evk3\n").unwrap_err();
+        assert!(e.what.contains("no encoding"), "{e}");
     }
 
     #[test]
