@@ -194,6 +194,19 @@ pub fn read_all(stream: &mut dyn EventStream) -> Result<EventChunk, SourceError>
 /// | `%` header with `evt`, `format`, `geometry` or `plugin_name` keys, or `.raw` | `.raw`, EVT 3.0 or 2.0 by header |
 /// | `%` header otherwise, or `.dat` | DAT |
 /// | a `t x y p` line of numbers | Event Camera Dataset text |
+///
+/// ```no_run
+/// use rigcal::sources::{EventChunk, open_event_file};
+///
+/// let mut stream = open_event_file("recording.raw")?;
+/// println!("{} {:?}", stream.format(), stream.resolution());
+/// stream.seek(2_000_000_000)?; // the first event at or after t = 2 s
+/// let mut chunk = EventChunk::default();
+/// while stream.read_chunk(&mut chunk)? {
+///     // chunk.x, chunk.y, chunk.t_ns, chunk.polarity: at most MAX_CHUNK_EVENTS events
+/// }
+/// # Ok::<(), rigcal::sources::SourceError>(())
+/// ```
 pub fn open_event_file(
     path: impl AsRef<std::path::Path>,
 ) -> Result<Box<dyn EventStream>, SourceError> {

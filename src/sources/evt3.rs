@@ -62,6 +62,20 @@ const MAX_LOOPS: i64 = 1 << 28;
 /// Streaming EVT 3.0 decoder. The state (time base, row, vector base, polarity) carries over
 /// between [`decode`](Self::decode) calls, so consecutive buffers (the packets of a ROS
 /// stream, the blocks of a file) can be decoded one after another.
+///
+/// ```
+/// use rigcal::sources::{EventChunk, evt3::Evt3Decoder};
+///
+/// // TIME_HIGH 1, TIME_LOW 2, row 3, base x 16 (ON), VECT_12 with bits 0 and 2.
+/// let words: [u16; 5] = [0x8001, 0x6002, 0x0003, 0x3810, 0x4005];
+/// let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+/// let mut decoder = Evt3Decoder::new(1280, 720);
+/// let mut events = EventChunk::default();
+/// decoder.decode(&bytes, &mut events)?;
+/// assert_eq!(events.x, [16, 18]);
+/// assert_eq!(events.t_ns, [4_098_000, 4_098_000]); // (1 << 12 | 2) µs
+/// # Ok::<(), rigcal::sources::DecodeError>(())
+/// ```
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Evt3Decoder {
     width: u16,
