@@ -91,11 +91,14 @@ pub struct Evt3Decoder {
     t_ns: i64,
     time_offset_ns: i64,
     skipped_words: u64,
+    drop_out_of_range: bool,
+    dropped_out_of_range: u64,
 }
 
 impl Evt3Decoder {
     /// A decoder for a `width` × `height` sensor. An event with `x ≥ width` or `y ≥ height`
-    /// is a [`DecodeError`].
+    /// is a [`DecodeError`] (see [`set_drop_out_of_range`](Self::set_drop_out_of_range) for
+    /// the lenient alternative).
     pub fn new(width: u16, height: u16) -> Self {
         Evt3Decoder {
             width,
@@ -110,6 +113,8 @@ impl Evt3Decoder {
             t_ns: 0,
             time_offset_ns: 0,
             skipped_words: 0,
+            drop_out_of_range: false,
+            dropped_out_of_range: 0,
         }
     }
 
@@ -122,6 +127,20 @@ impl Evt3Decoder {
     /// Sensor width and height given to [`new`](Self::new).
     pub fn geometry(&self) -> (u16, u16) {
         (self.width, self.height)
+    }
+
+    /// Drop events outside the sensor (counting them in
+    /// [`dropped_out_of_range`](Self::dropped_out_of_range)) instead of returning an error —
+    /// what `event_camera_codecs` and OpenEB do with such events. Default `false`: a stream
+    /// with coordinates beyond its stated geometry is an error.
+    pub fn set_drop_out_of_range(&mut self, drop: bool) {
+        self.drop_out_of_range = drop;
+    }
+
+    /// Events dropped for lying outside the sensor (only with
+    /// [`set_drop_out_of_range`](Self::set_drop_out_of_range)).
+    pub fn dropped_out_of_range(&self) -> u64 {
+        self.dropped_out_of_range
     }
 
     /// Words skipped because no TIME_HIGH had been seen yet.
@@ -225,6 +244,10 @@ impl Evt3Decoder {
                 0x2 => {
                     let x = w & 0x7FF;
                     if x >= width || y >= height {
+                        if self.drop_out_of_range {
+                            self.dropped_out_of_range += 1;
+                            continue;
+                        }
                         err = Some(out_of_range(word0 + i, x as u32, y, width, height));
                         break;
                     }
@@ -239,13 +262,26 @@ impl Evt3Decoder {
                     polarity = w & 0x800 != 0;
                 }
                 kind @ (0x4 | 0x5) => {
-                    let mask = if kind == 0x4 { w & 0xFFF } else { w & 0xFF };
+                    let mut mask = if kind == 0x4 { w & 0xFFF } else { w & 0xFF };
                     if mask != 0 {
                         let top = base_x as u32 + 15 - mask.leading_zeros();
                         if top >= width as u32 || y >= height {
-                            err = Some(out_of_range(word0 + i, top, y, width, height));
-                            break;
+                            if !self.drop_out_of_range {
+                                err = Some(out_of_range(word0 + i, top, y, width, height));
+                                break;
+                            }
+                            let inside = if y >= height {
+                                0
+                            } else {
+                                // Columns base_x + b < width are kept.
+                                let n = (width as u32).saturating_sub(base_x as u32).min(16);
+                                ((1u32 << n) - 1) as u16
+                            };
+                            self.dropped_out_of_range += (mask & !inside).count_ones() as u64;
+                            mask &= inside;
                         }
+                    }
+                    if mask != 0 {
                         // k ≤ 12·i, so k + 16 ≤ slack (reserved above).
                         let dy: &mut [MaybeUninit<u16>; 12] =
                             (&mut sy[k..k + 12]).try_into().expect("slice of length 12");
@@ -452,6 +488,23 @@ mod tests {
             .decode(&[0, 0x80, 1], &mut out)
             .unwrap_err();
         assert_eq!(e.offset, 2);
+    }
+
+    #[test]
+    fn lenient_mode_drops_and_counts_out_of_range_events() {
+        // Row 3 ok: x 5 ok, x 16 out; vector from 12: bits 0..=5 -> 12..17, 16 and 17 out.
+        // Then row 20 (out): single and vector events all dropped.
+        let bytes = le(&[
+            0x8000, 0x0003, 0x2005, 0x2010, 0x300C, 0x403F, 0x0014, 0x2001, 0x3000, 0x4003,
+        ]);
+        let mut d = Evt3Decoder::new(16, 16);
+        let mut out = EventChunk::default();
+        assert!(d.clone().decode(&bytes, &mut out).is_err());
+        out.clear();
+        d.set_drop_out_of_range(true);
+        d.decode(&bytes, &mut out).unwrap();
+        assert_eq!(out.x, vec![5, 12, 13, 14, 15]);
+        assert_eq!(d.dropped_out_of_range(), 1 + 2 + 1 + 2);
     }
 
     #[test]
