@@ -237,6 +237,7 @@ impl Evt3Decoder {
             (self.y, self.base_x, self.polarity, self.t_ns);
         let mut k = 0usize;
         let mut err = None;
+        let (lenient, mut dropped) = (self.drop_out_of_range, 0u64);
         for (i, w) in bytes.chunks_exact(2).enumerate() {
             let w = u16::from_le_bytes([w[0], w[1]]);
             match w >> 12 {
@@ -244,8 +245,8 @@ impl Evt3Decoder {
                 0x2 => {
                     let x = w & 0x7FF;
                     if x >= width || y >= height {
-                        if self.drop_out_of_range {
-                            self.dropped_out_of_range += 1;
+                        if lenient {
+                            dropped += 1;
                             continue;
                         }
                         err = Some(out_of_range(word0 + i, x as u32, y, width, height));
@@ -266,7 +267,7 @@ impl Evt3Decoder {
                     if mask != 0 {
                         let top = base_x as u32 + 15 - mask.leading_zeros();
                         if top >= width as u32 || y >= height {
-                            if !self.drop_out_of_range {
+                            if !lenient {
                                 err = Some(out_of_range(word0 + i, top, y, width, height));
                                 break;
                             }
@@ -277,7 +278,7 @@ impl Evt3Decoder {
                                 let n = (width as u32).saturating_sub(base_x as u32).min(16);
                                 ((1u32 << n) - 1) as u16
                             };
-                            self.dropped_out_of_range += (mask & !inside).count_ones() as u64;
+                            dropped += (mask & !inside).count_ones() as u64;
                             mask &= inside;
                         }
                     }
@@ -360,6 +361,7 @@ impl Evt3Decoder {
             out.polarity.set_len(len0 + k);
         }
         (self.y, self.base_x, self.polarity) = (y, base_x, polarity);
+        self.dropped_out_of_range += dropped;
         err.map_or(Ok(()), Err)
     }
 }
