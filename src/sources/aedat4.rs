@@ -208,6 +208,14 @@ pub fn decode_event_packet(
     out: &mut EventChunk,
 ) -> Result<(), DecodeError> {
     let (elements, n) = packet_elements(fb, 16)?;
+    if n > MAX_CHUNK_EVENTS {
+        return Err(DecodeError::new(
+            0,
+            format!(
+                "event packet holds {n} events; rigcal reads packets of at most {MAX_CHUNK_EVENTS}"
+            ),
+        ));
+    }
     let (w, h) = resolution.map_or((i16::MAX as i32 + 1, i16::MAX as i32 + 1), |r| {
         (r.width as i32, r.height as i32)
     });
