@@ -166,7 +166,7 @@ pub trait EventStream: Send {
     }
 
     /// Positions the stream so that the next chunk starts at the first event (in file order)
-    /// with `t_ns ≥ t`. Triggers before that event are dropped as well.
+    /// with `t_ns ≥ t`. Triggers earlier than `t` are dropped as well.
     ///
     /// Readers keep an index of decoder states taken at block boundaries while they read, so a
     /// seek to a time already passed costs one block of decoding; a seek beyond the indexed

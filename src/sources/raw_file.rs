@@ -169,6 +169,7 @@ impl EventStream for RawFileReader {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sources::TriggerEvent;
     use crate::sources::evt3_writer::RawFileWriter;
     use crate::sources::synthetic_events::MovingEdge;
 
@@ -264,5 +265,39 @@ mod tests {
             .find_map(|r| r.err())
             .unwrap();
         assert!(e.to_string().contains("outside the 320x240 sensor"), "{e}");
+    }
+
+    #[test]
+    fn seek_keeps_later_triggers() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("trig.raw");
+        let r = Resolution {
+            width: 64,
+            height: 64,
+        };
+        let mut c = EventChunk::default();
+        for t_us in 1..=1000i64 {
+            c.push((t_us % 64) as u16, 3, t_us * 1000, t_us % 2 == 0);
+        }
+        let trig = |t_us: i64| TriggerEvent {
+            t_ns: t_us * 1000,
+            id: 1,
+            polarity: true,
+        };
+        c.triggers = vec![trig(500), trig(2000)];
+        let mut w = RawFileWriter::create(&path, r).unwrap();
+        w.write_chunk(&c).unwrap();
+        w.finish().unwrap();
+        let mut s = RawFileReader::open(&path).unwrap();
+        s.seek(1_500_000).unwrap();
+        let only = s.next_chunk().unwrap().unwrap();
+        assert!(only.is_empty());
+        assert_eq!(only.triggers, vec![trig(2000)]);
+        assert!(s.next_chunk().unwrap().is_none());
+        s.seek(600_000).unwrap();
+        let tail = s.next_chunk().unwrap().unwrap();
+        assert_eq!(tail.t_ns[0], 600_000);
+        assert_eq!(tail.len(), 401);
+        assert_eq!(tail.triggers, vec![trig(2000)]);
     }
 }

@@ -153,7 +153,8 @@ impl<B: BlockSource> EventStream for IndexedStream<B> {
                         drop_front(chunk, k, t);
                         self.drop_before = None;
                     }
-                    None => continue,
+                    // No event at or after the target yet: keep only the later triggers.
+                    None => drop_front(chunk, chunk.len(), t),
                 }
             }
             if !chunk.is_empty() || !chunk.triggers.is_empty() {
