@@ -4,6 +4,7 @@
 //! trusted — the lidar–camera SDP returns a certificate of global optimality.
 
 pub mod lidar_camera_sdp;
+pub mod mi_refine;
 pub mod pose_terms;
 
 pub use lidar_camera_sdp::{

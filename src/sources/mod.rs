@@ -11,6 +11,7 @@ pub mod events;
 pub mod evt2;
 pub mod evt3;
 pub mod evt3_writer;
+pub mod image_file;
 pub mod pcd; // PCD reader: ascii, binary, binary_compressed (LZF)
 pub mod pcd_writer; // PCD binary writer
 pub mod pointcloud; // the one point-cloud type (struct-of-arrays, named optional fields)

@@ -4,3 +4,4 @@
 pub mod line_reprojection;
 
 pub use line_reprojection::{LineFactorError, LineReprojectionFactor};
+pub mod mutual_information;

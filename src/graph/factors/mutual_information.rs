@@ -1,0 +1,400 @@
+//! Mutual information between projected lidar intensity and a camera's intensity map — an
+//! image for frame cameras, the accumulated event count of a static capture for event cameras
+//! (L2E) — as a function of `T_cam_lidar`, with its analytic gradient and a positive
+//! semi-definite Hessian approximation, so that it can be maximised by a damped Newton /
+//! Levenberg–Marquardt method next to least-squares terms.
+//!
+//! # Estimator
+//! For lidar points `pᵢ` with intensities `rᵢ ∈ [0, 1]` and a pose `T = T_cam_lidar ⊕ ξ`
+//! (right perturbation), each point projects to the pixel `uᵢ = π(T pᵢ)` where the map has
+//! intensity `mᵢ = I(uᵢ) ∈ [0, 1]` (bilinear). The joint histogram is Parzen-smoothed in the
+//! camera dimension with a cubic B-spline kernel β₃ and binned exactly in the lidar dimension
+//! (Mattes et al., "PET-CT image registration in the chest using free-form deformations",
+//! 2003), which makes it differentiable in `ξ`:
+//!
+//! ```text
+//! p(ι, κ) = 1/N Σᵢ β₀(ι − aᵢ) β₃(κ − bᵢ),   aᵢ = ⌊rᵢ B⌋,  bᵢ = 2 + mᵢ (B − 1)
+//! MI = Σ p log( p / (p_L p_M) )
+//! ∂MI/∂ξ = Σ ∂p/∂ξ · log( p / p_M )                      (p_L does not depend on ξ)
+//! ∂p(ι,κ)/∂ξ = −1/N Σᵢ β₀(ι − aᵢ) β₃′(κ − bᵢ) (B − 1) ∇I(uᵢ) ∂π/∂p ∂(T pᵢ)/∂ξ
+//! ```
+//!
+//! The Hessian approximation is the Gauss–Newton (Fisher) form of the conditional entropy,
+//! `H = Σ ∂p ∂pᵀ / p − Σ_κ ∂p_M ∂p_Mᵀ / p_M = Σ_κ p_M Σ_ι p(ι|κ) ∂log p(ι|κ) ∂log p(ι|κ)ᵀ`,
+//! which is positive semi-definite by construction (the cross terms vanish because
+//! `Σ_ι ∂p(ι|κ) = 0`). A Newton step for maximising MI is `δ = (H + λD)⁻¹ ∂MI/∂ξ`.
+//!
+//! All scenes share one histogram (L2E pools its static scenes), so that many weakly textured
+//! scenes add up to one well-conditioned objective.
+
+use nalgebra::{Matrix6, Vector3, Vector6};
+
+use crate::geometry::SE3;
+use crate::geometry::camera::{Camera, CameraModel};
+use crate::sources::image_file::GrayImage;
+
+/// Histogram bins per dimension (L2E and Pandey et al. use 16–64).
+pub const DEFAULT_BINS: usize = 32;
+/// Fewer projected points than this and the histogram says nothing.
+pub const MIN_POINTS: usize = 100;
+
+/// One static scene: lidar points with intensities, and the camera's intensity map.
+#[derive(Clone, Debug)]
+pub struct MiScene {
+    /// Lidar points, lidar frame, metres.
+    pub points: Vec<Vector3<f64>>,
+    /// Their intensities, normalised to `[0, 1]` (see [`normalise_intensities`]).
+    pub intensities: Vec<f64>,
+    /// The camera's intensity map in `[0, 1]` (an image, or an event-count map).
+    pub map: GrayImage,
+}
+
+/// The objective: camera (fixed intrinsics) and scenes.
+#[derive(Clone, Debug)]
+pub struct MutualInformation {
+    /// The camera model with its (fixed) intrinsics.
+    pub camera: Camera,
+    /// The scenes.
+    pub scenes: Vec<MiScene>,
+    /// Histogram bins per dimension.
+    pub bins: usize,
+}
+
+/// The objective and its derivatives at one pose.
+#[derive(Clone, Debug)]
+pub struct MiEvaluation {
+    /// Mutual information, nats.
+    pub mi: f64,
+    /// `∂MI/∂ξ` for `T ⊕ ξ`, `ξ = [ρ; φ]`.
+    pub gradient: Vector6<f64>,
+    /// The PSD approximation of `−∂²MI/∂ξ²` (see the module documentation).
+    pub hessian: Matrix6<f64>,
+    /// Points that projected into their map.
+    pub points_used: usize,
+}
+
+/// Why the objective cannot be evaluated.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum MiError {
+    /// Too few points project into the maps.
+    #[error(
+        "only {used} lidar points project into the camera's intensity maps at this pose \
+         (at least {MIN_POINTS} are needed): the lidar and the camera do not overlap, or the \
+         guess is far off"
+    )]
+    TooFewPoints {
+        /// Points that projected.
+        used: usize,
+    },
+    /// A scene's points and intensities differ in length.
+    #[error("scene {scene}: {points} points but {intensities} intensities")]
+    LengthMismatch {
+        /// Scene index.
+        scene: usize,
+        /// Points.
+        points: usize,
+        /// Intensities.
+        intensities: usize,
+    },
+}
+
+/// Cubic B-spline `β₃(x)` and its derivative.
+#[inline]
+fn bspline3(x: f64) -> (f64, f64) {
+    let a = x.abs();
+    let s = x.signum();
+    if a < 1.0 {
+        (
+            2.0 / 3.0 - a * a + 0.5 * a * a * a,
+            s * (-2.0 * a + 1.5 * a * a),
+        )
+    } else if a < 2.0 {
+        let t = 2.0 - a;
+        (t * t * t / 6.0, -s * 0.5 * t * t)
+    } else {
+        (0.0, 0.0)
+    }
+}
+
+/// Maps raw intensities to `[0, 1]` by their 1st and 99th percentiles (robust to a few very
+/// bright retro-reflectors), clamping outside. Non-finite values become 0.
+pub fn normalise_intensities(raw: &[f64]) -> Vec<f64> {
+    let mut sorted: Vec<f64> = raw.iter().copied().filter(|v| v.is_finite()).collect();
+    if sorted.is_empty() {
+        return vec![0.0; raw.len()];
+    }
+    sorted.sort_by(f64::total_cmp);
+    let q = |f: f64| sorted[((sorted.len() - 1) as f64 * f).round() as usize];
+    let (lo, hi) = (q(0.01), q(0.99));
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    raw.iter()
+        .map(|&v| {
+            if v.is_finite() {
+                ((v - lo) / span).clamp(0.0, 1.0)
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+impl MutualInformation {
+    /// The objective over `scenes` seen by `camera`, with [`DEFAULT_BINS`] bins.
+    pub fn new(camera: Camera, scenes: Vec<MiScene>) -> Result<Self, MiError> {
+        for (i, s) in scenes.iter().enumerate() {
+            if s.points.len() != s.intensities.len() {
+                return Err(MiError::LengthMismatch {
+                    scene: i,
+                    points: s.points.len(),
+                    intensities: s.intensities.len(),
+                });
+            }
+        }
+        Ok(MutualInformation {
+            camera,
+            scenes,
+            bins: DEFAULT_BINS,
+        })
+    }
+
+    /// MI at `t_cam_lidar`, with its gradient and Hessian approximation when `derivatives`.
+    pub fn evaluate(&self, t_cam_lidar: &SE3, derivatives: bool) -> Result<MiEvaluation, MiError> {
+        let b = self.bins;
+        let kb = b + 4; // camera bins, padded by 2 on each side for the cubic kernel
+        let mut hist = vec![0.0f64; b * kb];
+        let mut dhist = if derivatives {
+            vec![Vector6::<f64>::zeros(); b * kb]
+        } else {
+            Vec::new()
+        };
+        let mut used = 0usize;
+        let scale = (b - 1) as f64;
+        for scene in &self.scenes {
+            for (p, &r) in scene.points.iter().zip(&scene.intensities) {
+                let (pc, d_pose, _) = t_cam_lidar.act_with_jacobians(p);
+                let Some(proj) = (if derivatives {
+                    self.camera.project_with_jacobians(&pc)
+                } else {
+                    self.camera
+                        .project(&pc)
+                        .map(|pixel| crate::geometry::camera::Projection {
+                            pixel,
+                            d_point: Default::default(),
+                            d_intrinsics: Default::default(),
+                        })
+                }) else {
+                    continue;
+                };
+                let Some((m, du, dv)) = scene.map.bilinear(proj.pixel.x, proj.pixel.y) else {
+                    continue;
+                };
+                used += 1;
+                let a = ((r * b as f64) as usize).min(b - 1);
+                let bi = 2.0 + m.clamp(0.0, 1.0) * scale;
+                let k0 = bi.floor() as isize - 1;
+                let d_b = if derivatives {
+                    // ∂bᵢ/∂ξ = (B−1) ∇I ∂π/∂p ∂(T p)/∂ξ.
+                    let grad = nalgebra::RowVector2::new(du, dv) * proj.d_point * d_pose;
+                    grad.transpose() * scale
+                } else {
+                    Vector6::zeros()
+                };
+                for k in k0..k0 + 4 {
+                    if k < 0 || k as usize >= kb {
+                        continue;
+                    }
+                    let (w, dw) = bspline3(k as f64 - bi);
+                    let idx = a * kb + k as usize;
+                    hist[idx] += w;
+                    if derivatives {
+                        // ∂β₃(κ − bᵢ)/∂ξ = −β₃′(κ − bᵢ) ∂bᵢ/∂ξ
+                        dhist[idx] -= d_b * dw;
+                    }
+                }
+            }
+        }
+        if used < MIN_POINTS {
+            return Err(MiError::TooFewPoints { used });
+        }
+        let n = used as f64;
+        let mut p_l = vec![0.0; b];
+        let mut p_m = vec![0.0; kb];
+        let mut dp_m = vec![Vector6::<f64>::zeros(); kb];
+        for i in 0..b {
+            for k in 0..kb {
+                let p = hist[i * kb + k] / n;
+                p_l[i] += p;
+                p_m[k] += p;
+                if derivatives {
+                    dp_m[k] += dhist[i * kb + k] / n;
+                }
+            }
+        }
+        let mut mi = 0.0;
+        let mut gradient = Vector6::zeros();
+        let mut hessian = Matrix6::zeros();
+        const EPS: f64 = 1e-12;
+        for i in 0..b {
+            for k in 0..kb {
+                let p = hist[i * kb + k] / n;
+                if p <= EPS {
+                    continue;
+                }
+                mi += p * (p / (p_l[i] * p_m[k])).ln();
+                if derivatives {
+                    let dp = dhist[i * kb + k] / n;
+                    gradient += dp * (p / p_m[k]).ln();
+                    hessian += dp * dp.transpose() / p;
+                }
+            }
+        }
+        if derivatives {
+            for k in 0..kb {
+                if p_m[k] > EPS {
+                    hessian -= dp_m[k] * dp_m[k].transpose() / p_m[k];
+                }
+            }
+            // PSD in exact arithmetic; remove rounding-level negative eigenvalues.
+            let eig = nalgebra::SymmetricEigen::new(0.5 * (hessian + hessian.transpose()));
+            hessian = eig.eigenvectors
+                * Matrix6::from_diagonal(&eig.eigenvalues.map(|l| l.max(0.0)))
+                * eig.eigenvectors.transpose();
+        }
+        Ok(MiEvaluation {
+            mi,
+            gradient,
+            hessian,
+            points_used: used,
+        })
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::testing::rng::SplitMix64;
+
+    /// The objective of one synthetic scene (see [`scene`]) at `truth`.
+    pub(crate) fn synthetic_objective(seed: u64, truth: &SE3) -> MutualInformation {
+        let mut rng = SplitMix64(seed);
+        let (camera, s) = scene(&mut rng, truth);
+        MutualInformation::new(camera, vec![s]).unwrap()
+    }
+
+    /// A synthetic scene: a smooth random texture on a plane 4 m in front of the camera, and
+    /// lidar points on it whose intensity is a monotone function of the texture.
+    fn scene(rng: &mut SplitMix64, t_cam_lidar: &SE3) -> (Camera, MiScene) {
+        let camera = Camera::from_kalibr(
+            "pinhole-radtan",
+            &[400.0, 400.0, 159.5, 119.5, -0.05, 0.01, 0.0, 0.0, 0.0],
+        )
+        .unwrap();
+        let (w, h) = (320usize, 240usize);
+        // Texture as a function of plane coordinates (x, y) at z = 4 in the camera frame.
+        let waves: Vec<(f64, f64, f64, f64)> = (0..6)
+            .map(|_| {
+                (
+                    rng.uniform(-4.0, 4.0),
+                    rng.uniform(-4.0, 4.0),
+                    rng.uniform(0.0, std::f64::consts::TAU),
+                    rng.uniform(0.3, 1.0),
+                )
+            })
+            .collect();
+        let texture = |x: f64, y: f64| {
+            let s: f64 = waves
+                .iter()
+                .map(|(a, b, c, amp)| amp * (a * x + b * y + c).sin())
+                .sum();
+            0.5 + 0.5 * (s / 3.0).tanh()
+        };
+        let mut map = GrayImage::new(w, h);
+        for v in 0..h {
+            for u in 0..w {
+                let xn = camera
+                    .undistort(&nalgebra::Vector2::new(
+                        (u as f64 - 159.5) / 400.0,
+                        (v as f64 - 119.5) / 400.0,
+                    ))
+                    .unwrap();
+                map.data[v * w + u] = texture(xn.x * 4.0, xn.y * 4.0) as f32;
+            }
+        }
+        let t_lidar_cam = t_cam_lidar.inverse();
+        let mut points = Vec::new();
+        let mut intensities = Vec::new();
+        for _ in 0..4000 {
+            let (x, y) = (rng.uniform(-1.4, 1.4), rng.uniform(-1.0, 1.0));
+            points.push(t_lidar_cam.act(&Vector3::new(x, y, 4.0)));
+            let t = texture(x, y);
+            intensities.push((t * t + 0.02 * rng.normal()).clamp(0.0, 1.0));
+        }
+        (
+            camera,
+            MiScene {
+                points,
+                intensities,
+                map,
+            },
+        )
+    }
+
+    #[test]
+    fn gradient_matches_central_differences() {
+        let mut rng = SplitMix64(3);
+        let truth = SE3::from_xyz_rpy_deg([0.1, -0.05, 0.02], [-90.0, 0.0, -90.0]);
+        let (camera, s) = scene(&mut rng, &truth);
+        let mi = MutualInformation::new(camera, vec![s]).unwrap();
+        let at = truth.compose(&SE3::from_xyz_rpy_deg(
+            [0.01, 0.02, -0.01],
+            [0.5, -0.4, 0.3],
+        ));
+        let eval = mi.evaluate(&at, true).unwrap();
+        for j in 0..6 {
+            let h = 1e-6;
+            let mut d = Vector6::zeros();
+            d[j] = h;
+            let plus = mi.evaluate(&at.compose(&SE3::exp(&d)), false).unwrap().mi;
+            let minus = mi.evaluate(&at.compose(&SE3::exp(&-d)), false).unwrap().mi;
+            let fd = (plus - minus) / (2.0 * h);
+            assert!(
+                (fd - eval.gradient[j]).abs() < 1e-3 * eval.gradient.norm().max(1e-3),
+                "component {j}: analytic {} vs fd {fd}",
+                eval.gradient[j]
+            );
+        }
+        let eig = nalgebra::SymmetricEigen::new(eval.hessian);
+        assert!(eig.eigenvalues.min() >= 0.0);
+        assert!(eig.eigenvalues.max() > 0.0);
+    }
+
+    #[test]
+    fn mi_peaks_at_the_true_pose() {
+        let mut rng = SplitMix64(5);
+        let truth = SE3::from_xyz_rpy_deg([0.1, -0.05, 0.02], [-90.0, 0.0, -90.0]);
+        let (camera, s) = scene(&mut rng, &truth);
+        let mi = MutualInformation::new(camera, vec![s]).unwrap();
+        let at_truth = mi.evaluate(&truth, false).unwrap().mi;
+        for off in [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] {
+            let moved = truth.compose(&SE3::from_xyz_rpy_deg([0.0; 3], off));
+            assert!(mi.evaluate(&moved, false).unwrap().mi < at_truth);
+        }
+        assert!(matches!(
+            mi.evaluate(
+                &SE3::from_xyz_rpy_deg([0.0; 3], [180.0, 0.0, 0.0]).compose(&truth),
+                false
+            ),
+            Err(MiError::TooFewPoints { .. })
+        ));
+    }
+
+    #[test]
+    fn intensities_normalise_robustly() {
+        let raw: Vec<f64> = (0..1000).map(|i| i as f64).chain([1e9, f64::NAN]).collect();
+        let n = normalise_intensities(&raw);
+        assert_eq!(n[0], 0.0);
+        assert!((n[500] - 0.5).abs() < 0.02);
+        assert_eq!(n[1000], 1.0);
+        assert_eq!(n[1001], 0.0);
+    }
+}

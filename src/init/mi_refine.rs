@@ -1,0 +1,263 @@
+//! Maximising mutual information over `T_cam_lidar` (L2E's refinement): a damped Newton
+//! (Levenberg–Marquardt) ascent on SE3 with the PSD Hessian approximation of
+//! [`MutualInformation`], coarse to fine over blurred maps to widen the basin of attraction,
+//! and optional multi-start around a guess. Bounded: every level has an iteration limit.
+
+use nalgebra::{Matrix6, Vector6};
+
+use crate::geometry::SE3;
+use crate::graph::factors::mutual_information::{MiError, MutualInformation};
+
+/// Options of [`refine_mi`].
+#[derive(Clone, Debug)]
+pub struct MiRefineOptions {
+    /// Gaussian blur of the maps per level, pixels, coarse to fine. Default `[8, 4, 2, 1]`.
+    pub blur_px: Vec<f64>,
+    /// Iterations per level at most. Default 50.
+    pub max_iterations: usize,
+    /// Stop a level when the step is shorter than this (‖ξ‖, mixed m/rad). Default 1e-7.
+    pub step_tolerance: f64,
+    /// Keep the translation of the start and refine the rotation only (for a single scene,
+    /// whose MI constrains the translation weakly). Default `false`.
+    pub rotation_only: bool,
+}
+
+impl Default for MiRefineOptions {
+    fn default() -> Self {
+        MiRefineOptions {
+            blur_px: vec![8.0, 4.0, 2.0, 1.0],
+            max_iterations: 50,
+            step_tolerance: 1e-7,
+            rotation_only: false,
+        }
+    }
+}
+
+/// One level of the coarse-to-fine ascent.
+#[derive(Clone, Debug)]
+pub struct MiLevel {
+    /// Blur of this level, pixels.
+    pub blur_px: f64,
+    /// MI at the start and end of the level, nats.
+    pub mi_start: f64,
+    /// MI at the end of the level.
+    pub mi_end: f64,
+    /// Accepted steps.
+    pub iterations: usize,
+}
+
+/// The refined pose.
+#[derive(Clone, Debug)]
+pub struct MiRefineResult {
+    /// `T_cam_lidar`.
+    pub t_cam_lidar: SE3,
+    /// MI at the result on the finest level, nats.
+    pub mi: f64,
+    /// Per-level record.
+    pub levels: Vec<MiLevel>,
+    /// The inverse of the Hessian approximation at the result: an (optimistic) covariance
+    /// scale of `[ρ; φ]`, or `None` when singular.
+    pub curvature_inverse: Option<Matrix6<f64>>,
+}
+
+fn blurred(objective: &MutualInformation, sigma: f64) -> MutualInformation {
+    let mut o = objective.clone();
+    for s in &mut o.scenes {
+        s.map = s.map.gaussian_blur(sigma);
+    }
+    o
+}
+
+/// Ascends MI from `start`, coarse to fine.
+pub fn refine_mi(
+    objective: &MutualInformation,
+    start: &SE3,
+    options: &MiRefineOptions,
+) -> Result<MiRefineResult, MiError> {
+    let mut pose = *start;
+    let mut levels = Vec::new();
+    let mut last = None;
+    for &sigma in &options.blur_px {
+        let level = blurred(objective, sigma);
+        let (p, record, eval) = ascend(&level, pose, options)?;
+        pose = p;
+        levels.push(MiLevel {
+            blur_px: sigma,
+            ..record
+        });
+        last = Some(eval);
+    }
+    let eval = match last {
+        Some(e) => e,
+        None => objective.evaluate(&pose, true)?,
+    };
+    Ok(MiRefineResult {
+        t_cam_lidar: pose,
+        mi: eval.mi,
+        levels,
+        curvature_inverse: eval.hessian.try_inverse(),
+    })
+}
+
+fn ascend(
+    objective: &MutualInformation,
+    mut pose: SE3,
+    options: &MiRefineOptions,
+) -> Result<
+    (
+        SE3,
+        MiLevel,
+        crate::graph::factors::mutual_information::MiEvaluation,
+    ),
+    MiError,
+> {
+    let mut eval = objective.evaluate(&pose, true)?;
+    let mi_start = eval.mi;
+    let mut lambda = 1e-3;
+    let mut iterations = 0;
+    let mut rejections = 0;
+    while iterations < options.max_iterations && rejections < 12 {
+        let (mut h, mut g) = (eval.hessian, eval.gradient);
+        if options.rotation_only {
+            // Translation fixed: decouple it and give it no gradient.
+            for i in 0..3 {
+                g[i] = 0.0;
+                for j in 0..6 {
+                    h[(i, j)] = 0.0;
+                    h[(j, i)] = 0.0;
+                }
+                h[(i, i)] = 1.0;
+            }
+        }
+        let d = Matrix6::from_diagonal(&h.diagonal().map(|v| v.max(1e-12)));
+        let system = h + d * lambda;
+        let Some(step) = system.cholesky().map(|c| c.solve(&g)) else {
+            lambda *= 4.0;
+            rejections += 1;
+            continue;
+        };
+        let candidate = pose.compose(&SE3::exp(&step));
+        match objective.evaluate(&candidate, true) {
+            Ok(e) if e.mi > eval.mi => {
+                pose = candidate;
+                eval = e;
+                iterations += 1;
+                rejections = 0;
+                lambda = (lambda / 3.0).max(1e-9);
+                if step.norm() < options.step_tolerance {
+                    break;
+                }
+            }
+            _ => {
+                lambda *= 4.0;
+                rejections += 1;
+            }
+        }
+    }
+    let record = MiLevel {
+        blur_px: 0.0,
+        mi_start,
+        mi_end: eval.mi,
+        iterations,
+    };
+    Ok((pose, record, eval))
+}
+
+/// The `n`-th point of the 6-D R₆ low-discrepancy sequence (Roberts, 2018) in `[0, 1)⁶`:
+/// deterministic, evenly spread start offsets without a random generator.
+pub fn r6_point(n: usize) -> [f64; 6] {
+    // g is the real root of x⁷ = x + 1 (the "harmonious number" for d = 6).
+    let mut g = 1.2_f64;
+    for _ in 0..60 {
+        g -= (g.powi(7) - g - 1.0) / (7.0 * g.powi(6) - 1.0);
+    }
+    let mut out = [0.0; 6];
+    for (j, o) in out.iter_mut().enumerate() {
+        let alpha = 1.0 / g.powi(j as i32 + 1);
+        *o = (0.5 + alpha * (n as f64 + 1.0)).fract();
+    }
+    out
+}
+
+/// Multi-start: refines from `guess` and from `starts` poses spread evenly (R₆ sequence) within
+/// `±translation_m` and `±rotation_deg` per axis of it, and returns the result with the
+/// highest MI together with every result (for spread statistics).
+pub fn multi_start_mi(
+    objective: &MutualInformation,
+    guess: &SE3,
+    starts: usize,
+    rotation_deg: f64,
+    translation_m: f64,
+    options: &MiRefineOptions,
+) -> Result<(MiRefineResult, Vec<MiRefineResult>), MiError> {
+    let mut poses = vec![*guess];
+    for n in 0..starts {
+        let u = r6_point(n);
+        let mut xi = Vector6::zeros();
+        for i in 0..3 {
+            xi[i] = (2.0 * u[i] - 1.0) * translation_m;
+            xi[3 + i] = ((2.0 * u[3 + i] - 1.0) * rotation_deg).to_radians();
+        }
+        poses.push(guess.compose(&SE3::exp(&xi)));
+    }
+    let mut results = Vec::new();
+    for p in &poses {
+        if let Ok(r) = refine_mi(objective, p, options) {
+            results.push(r);
+        }
+    }
+    let best = results
+        .iter()
+        .max_by(|a, b| a.mi.total_cmp(&b.mi))
+        .cloned()
+        .ok_or(MiError::TooFewPoints { used: 0 })?;
+    Ok((best, results))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn r6_points_fill_the_cube() {
+        let pts: Vec<[f64; 6]> = (0..64).map(r6_point).collect();
+        for j in 0..6 {
+            let mean = pts.iter().map(|p| p[j]).sum::<f64>() / 64.0;
+            assert!((mean - 0.5).abs() < 0.05, "axis {j} mean {mean}");
+            assert!(pts.iter().all(|p| (0.0..1.0).contains(&p[j])));
+        }
+    }
+
+    /// On a synthetic textured plane (where a rotation and a translation parallel to the
+    /// plane look alike, so the translation is held), the ascent from 2.7° off returns to the
+    /// truth.
+    #[test]
+    fn ascent_recovers_a_synthetic_rotation() {
+        let truth = SE3::from_xyz_rpy_deg([0.1, -0.05, 0.02], [-90.0, 0.0, -90.0]);
+        let mi = crate::graph::factors::mutual_information::tests::synthetic_objective(9, &truth);
+        let start = truth.compose(&SE3::from_xyz_rpy_deg([0.0; 3], [2.0, -1.5, 1.0]));
+        let options = MiRefineOptions {
+            blur_px: vec![4.0, 1.0],
+            rotation_only: true,
+            ..MiRefineOptions::default()
+        };
+        let result = refine_mi(&mi, &start, &options).unwrap();
+        let rot = truth
+            .rotation()
+            .inverse()
+            .compose(result.t_cam_lidar.rotation())
+            .angle()
+            .to_degrees();
+        let start_rot = truth
+            .rotation()
+            .inverse()
+            .compose(start.rotation())
+            .angle()
+            .to_degrees();
+        assert!(result.mi > mi.evaluate(&start, false).unwrap().mi);
+        assert!(
+            rot < 0.2 * start_rot,
+            "rotation error {rot}° from {start_rot}°"
+        );
+    }
+}
