@@ -3,11 +3,19 @@
 //! Decoders never trust their input: every length is checked before it sizes an allocation,
 //! and every error names the file and the byte offset. This module knows nothing of calibration.
 
+pub mod bag; // common "messages by topic" interface of ROS 2 bags, typed topic readers
+pub mod cdr; // CDR (XCDR1) reader/writer, ROS 2 header
+pub mod dvs_event_array; // dvs_msgs/msg/EventArray
 pub mod error;
+pub mod event_packet; // event_camera_msgs/msg/EventPacket: evt3, libcaer, libcaer_cmp
 pub mod events;
+pub mod mcap_bag; // MCAP reader: summary + index, streaming otherwise
+pub mod mcap_writer; // MCAP writer: EventPacket + PointCloud2 channels, zstd chunks, summary
 pub mod pcd; // PCD reader: ascii, binary, binary_compressed (LZF)
 pub mod pcd_writer; // PCD binary writer
 pub mod pointcloud; // the one point-cloud type (struct-of-arrays, named optional fields)
+pub mod pointcloud2; // sensor_msgs/msg/PointCloud2 decode/encode
+pub mod rosbag2_db3; // rosbag2 sqlite3 (.db3) reader
 
 pub use error::{DecodeError, SourceError};
 pub use events::{EventChunk, TriggerEvent};

@@ -1,0 +1,251 @@
+//! MCAP bag reader (via the `mcap` crate).
+//!
+//! Opening reads only the summary section (seek to the footer, then the summary: channels,
+//! schemas, statistics, chunk indexes), so topics, types, counts and the time span of a
+//! multi-GB file are known in milliseconds. Files without a summary (a recorder that was
+//! killed) are scanned once, streaming, to build the same table. Messages are streamed in file
+//! order from a buffered reader; memory is bounded by the largest chunk, and every record
+//! length is capped at [`MAX_RECORD_BYTES`] before the `mcap` crate allocates for it.
+
+use std::fs::File;
+use std::io::{BufReader, Read, Seek};
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+
+use mcap::sans_io::{
+    LinearReaderOptions,
+    summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions},
+};
+
+use super::bag::{Bag, BagMessage, MessageVisitor, TopicInfo};
+use super::error::SourceError;
+
+/// Largest record (or decompressed chunk) accepted: 256 MiB. Real chunks are a few MiB.
+pub const MAX_RECORD_BYTES: usize = 256 * 1024 * 1024;
+
+/// An open MCAP bag.
+#[derive(Debug)]
+pub struct McapBag {
+    path: PathBuf,
+    file_len: u64,
+    topics: Vec<TopicInfo>,
+    span: Option<(i64, i64)>,
+    has_summary: bool,
+    chunk_count: Option<u32>,
+    compression: Vec<String>,
+}
+
+fn corrupt(path: &Path, what: impl std::fmt::Display) -> SourceError {
+    // The mcap crate's errors do not carry an offset; say where we were instead.
+    SourceError::Corrupt {
+        path: path.to_path_buf(),
+        offset: 0,
+        what: format!("invalid MCAP: {what}"),
+    }
+}
+
+impl McapBag {
+    /// Opens `path` and reads its summary (or scans it when it has none).
+    pub fn open(path: impl AsRef<Path>) -> Result<Self, SourceError> {
+        let path = path.as_ref().to_path_buf();
+        let mut f = File::open(&path).map_err(|e| SourceError::io(&path, e))?;
+        let file_len = f.metadata().map_err(|e| SourceError::io(&path, e))?.len();
+        let mut magic = [0u8; 8];
+        let n = f.read(&mut magic).map_err(|e| SourceError::io(&path, e))?;
+        if n < 8 || &magic != b"\x89MCAP0\r\n" {
+            return Err(SourceError::Corrupt {
+                path,
+                offset: 0,
+                what: "not an MCAP file: expected the magic 89 4D 43 41 50 30 0D 0A".into(),
+            });
+        }
+        let summary = read_summary(&mut f, file_len, &path)?;
+        let mut bag = McapBag {
+            path,
+            file_len,
+            topics: Vec::new(),
+            span: None,
+            has_summary: summary.is_some(),
+            chunk_count: None,
+            compression: Vec::new(),
+        };
+        match summary {
+            Some(s) => {
+                let mut chans: Vec<_> = s.channels.values().collect();
+                chans.sort_by_key(|c| c.id);
+                for c in chans {
+                    let count = s
+                        .stats
+                        .as_ref()
+                        .map(|st| st.channel_message_counts.get(&c.id).copied().unwrap_or(0));
+                    bag.topics.push(TopicInfo {
+                        name: c.topic.clone(),
+                        message_type: c
+                            .schema
+                            .as_ref()
+                            .map(|s| s.name.clone())
+                            .unwrap_or_default(),
+                        serialization: c.message_encoding.clone(),
+                        message_count: count,
+                    });
+                }
+                if let Some(st) = &s.stats {
+                    if st.message_count > 0 {
+                        bag.span = Some((st.message_start_time as i64, st.message_end_time as i64));
+                    }
+                    bag.chunk_count = Some(st.chunk_count);
+                }
+                let mut comp: Vec<String> = s
+                    .chunk_indexes
+                    .iter()
+                    .map(|c| c.compression.clone())
+                    .collect();
+                comp.sort();
+                comp.dedup();
+                bag.compression = comp;
+                if s.stats.is_none() {
+                    bag.scan()?;
+                }
+            }
+            None => bag.scan()?,
+        }
+        Ok(bag)
+    }
+
+    /// Whether the file has a summary section (else it was scanned at open).
+    pub fn has_summary(&self) -> bool {
+        self.has_summary
+    }
+
+    /// Number of chunks, from the statistics.
+    pub fn chunk_count(&self) -> Option<u32> {
+        self.chunk_count
+    }
+
+    /// Chunk compressions used (`""` is uncompressed), from the chunk index.
+    pub fn compressions(&self) -> &[String] {
+        &self.compression
+    }
+
+    fn reader(&self) -> Result<mcap::io::MessageReader<BufReader<File>>, SourceError> {
+        let f = File::open(&self.path).map_err(|e| SourceError::io(&self.path, e))?;
+        let opts = LinearReaderOptions::default().with_record_length_limit(MAX_RECORD_BYTES);
+        Ok(mcap::io::MessageReader::new_with_options(
+            BufReader::with_capacity(1 << 20, f),
+            opts,
+        ))
+    }
+
+    /// Builds the topic table by streaming every message once (files without statistics).
+    fn scan(&mut self) -> Result<(), SourceError> {
+        let mut topics: Vec<TopicInfo> = Vec::new();
+        let mut span: Option<(i64, i64)> = None;
+        for m in self.reader()? {
+            let m = m.map_err(|e| corrupt(&self.path, e))?;
+            let t = m.log_time as i64;
+            span = Some(span.map_or((t, t), |(a, b)| (a.min(t), b.max(t))));
+            match topics.iter_mut().find(|x| x.name == m.channel.topic) {
+                Some(x) => *x.message_count.get_or_insert(0) += 1,
+                None => topics.push(TopicInfo {
+                    name: m.channel.topic.clone(),
+                    message_type: m
+                        .channel
+                        .schema
+                        .as_ref()
+                        .map(|s| s.name.clone())
+                        .unwrap_or_default(),
+                    serialization: m.channel.message_encoding.clone(),
+                    message_count: Some(1),
+                }),
+            }
+        }
+        // Channels with no messages still count as topics when the summary listed them.
+        for t in topics {
+            match self.topics.iter_mut().find(|x| x.name == t.name) {
+                Some(x) => x.message_count = t.message_count,
+                None => self.topics.push(t),
+            }
+        }
+        for t in &mut self.topics {
+            t.message_count.get_or_insert(0);
+        }
+        self.span = span;
+        Ok(())
+    }
+
+    /// File size in bytes.
+    pub fn file_len(&self) -> u64 {
+        self.file_len
+    }
+}
+
+fn read_summary<R: Read + Seek>(
+    f: &mut R,
+    file_len: u64,
+    path: &Path,
+) -> Result<Option<mcap::Summary>, SourceError> {
+    let mut opts = SummaryReaderOptions::default().with_file_size(file_len);
+    opts.record_length_limit = Some(MAX_RECORD_BYTES);
+    let mut r = SummaryReader::new_with_options(opts);
+    while let Some(ev) = r.next_event() {
+        match ev.map_err(|e| corrupt(path, e))? {
+            SummaryReadEvent::ReadRequest(n) => {
+                let got = f.read(r.insert(n)).map_err(|e| SourceError::io(path, e))?;
+                r.notify_read(got);
+            }
+            SummaryReadEvent::SeekRequest(to) => {
+                let pos = f.seek(to).map_err(|e| SourceError::io(path, e))?;
+                r.notify_seeked(pos);
+            }
+        }
+    }
+    Ok(r.finish())
+}
+
+impl Bag for McapBag {
+    fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn format(&self) -> &'static str {
+        "mcap"
+    }
+
+    fn topics(&self) -> &[TopicInfo] {
+        &self.topics
+    }
+
+    fn time_span_ns(&self) -> Option<(i64, i64)> {
+        self.span
+    }
+
+    fn for_each_message(
+        &mut self,
+        topic: &str,
+        f: &mut MessageVisitor<'_>,
+    ) -> Result<(), SourceError> {
+        self.topic(topic)?;
+        let mut index = 0u64;
+        for m in self.reader()? {
+            let m = m.map_err(|e| SourceError::Message {
+                path: self.path.clone(),
+                topic: topic.to_string(),
+                index,
+                what: format!("invalid MCAP record before this message: {e}"),
+            })?;
+            if m.channel.topic != topic {
+                continue;
+            }
+            let flow = f(BagMessage {
+                index,
+                log_time_ns: m.log_time as i64,
+                data: &m.data,
+            })?;
+            index += 1;
+            if let ControlFlow::Break(()) = flow {
+                break;
+            }
+        }
+        Ok(())
+    }
+}

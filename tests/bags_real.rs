@@ -1,0 +1,196 @@
+//! Real ROS 2 bags from event_camera_codecs and event_camera_py (shared/data): every count and
+//! checksum their PROVENANCE files list, decoded through rigcal's bag readers.
+//!
+//! Checksums follow upstream's `CheckSumProcessor`: plain `u64` sums (wrapping) of t [ns], x, y
+//! and polarity over all decoded CD events.
+
+use std::ops::ControlFlow;
+
+use rigcal::sources::bag::{Bag, for_each_event_chunk, open_bag};
+use rigcal::sources::{EventChunk, SourceError};
+use rigcal::testing::data_file;
+
+const TOPIC: &str = "/event_camera/events";
+
+#[derive(Debug, Default, PartialEq, Eq)]
+struct Sums {
+    t: u64,
+    x: u64,
+    y: u64,
+    p: u64,
+    n_off: u64,
+    n_on: u64,
+    trig_t: u64,
+    trig_edge: u64,
+    trig_id: u64,
+    n_trig: u64,
+    last_t: u64,
+    messages: u64,
+}
+
+impl Sums {
+    fn add(&mut self, c: &EventChunk) {
+        for i in 0..c.len() {
+            self.t = self.t.wrapping_add(c.t_ns[i] as u64);
+            self.x += u64::from(c.x[i]);
+            self.y += u64::from(c.y[i]);
+            self.p += u64::from(c.polarity[i]);
+            if c.polarity[i] {
+                self.n_on += 1
+            } else {
+                self.n_off += 1
+            }
+            self.last_t = c.t_ns[i] as u64;
+        }
+        for e in &c.triggers {
+            self.trig_t = self.trig_t.wrapping_add(e.t_ns as u64);
+            self.trig_edge += u64::from(e.polarity);
+            self.trig_id += u64::from(e.id);
+            self.n_trig += 1;
+        }
+        self.messages += 1;
+    }
+}
+
+fn sums(bag: &mut dyn Bag, until: Option<i64>) -> Result<Sums, SourceError> {
+    let mut s = Sums::default();
+    for_each_event_chunk(bag, TOPIC, until, &mut |_, c| {
+        s.add(c);
+        Ok(ControlFlow::Continue(()))
+    })?;
+    Ok(s)
+}
+
+#[test]
+fn libcaer_rollover_db3_topics_and_full_checksum() {
+    let Some(p) = data_file("ecc_rosbag2_db3/libcaer_rollover") else {
+        return;
+    };
+    let mut bag = open_bag(&p).expect("rosbag2 folder opens");
+    assert_eq!(bag.format(), "rosbag2 sqlite3");
+    let t = bag.topic(TOPIC).expect("topic");
+    assert_eq!(t.message_type, "event_camera_msgs/msg/EventPacket");
+    assert_eq!(t.message_count, Some(201));
+    let s = sums(bag.as_mut(), None).expect("decodes");
+    assert_eq!(s.messages, 201);
+    // upstream libcaer_decode: verifyCheckSumCD(15762826572202229126, 111651612, 82801007, 181908)
+    assert_eq!(
+        (s.t, s.x, s.y, s.p),
+        (15762826572202229126, 111651612, 82801007, 181908)
+    );
+}
+
+#[test]
+fn libcaer_rollover_decode_until_cases() {
+    let Some(p) = data_file("ecc_rosbag2_db3/libcaer_rollover/libcaer_rollover_0.db3") else {
+        return;
+    };
+    // (until, sum t, sum x, sum y, sum p, last time) from upstream decoder_test.cpp.
+    let cases: [(i64, u64, u64, u64, u64, u64); 4] = [
+        (1702309120762236018, 0, 0, 0, 0, 0),
+        (
+            1702309120772229018,
+            15706488888233371866,
+            533572,
+            401707,
+            872,
+            1702309120772213018,
+        ),
+        (
+            1702309120773239018,
+            3141897757159270998,
+            582593,
+            442271,
+            951,
+            1702309120773233018,
+        ),
+        (
+            1702309120782222018,
+            12099893362926800844,
+            1068301,
+            808043,
+            1788,
+            1702309120782216018,
+        ),
+    ];
+    for (until, t, x, y, pp, last) in cases {
+        let mut bag = open_bag(&p).expect("db3 opens");
+        let s = sums(bag.as_mut(), Some(until)).expect("decodes");
+        assert_eq!(
+            (s.t, s.x, s.y, s.p, s.last_t),
+            (t, x, y, pp, last),
+            "until {until}"
+        );
+    }
+}
+
+#[test]
+fn libcaer_first_packet_summary_and_second_packet_first_time() {
+    let Some(p) = data_file("ecc_rosbag2_db3/libcaer_rollover") else {
+        return;
+    };
+    let mut bag = open_bag(&p).expect("opens");
+    let mut per: Vec<(i64, i64, u64, u64)> = Vec::new();
+    for_each_event_chunk(bag.as_mut(), TOPIC, None, &mut |_, c| {
+        let on = c.polarity.iter().filter(|&&p| p).count() as u64;
+        per.push((
+            c.t_ns[0],
+            *c.t_ns.last().expect("events"),
+            c.len() as u64 - on,
+            on,
+        ));
+        Ok(if per.len() == 2 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        })
+    })
+    .expect("decodes");
+    // libcaer_summarize: first 1702309120762236018, last 1702309120772213018, 741 OFF, 872 ON.
+    assert_eq!(per[0], (1702309120762236018, 1702309120772213018, 741, 872));
+    // libcaer_find_first (second packet): 1702309120772229018.
+    assert_eq!(per[1].0, 1702309120772229018);
+}
+
+#[test]
+fn ecpy_mcap_libcaer_cmp_counts_and_summary() {
+    let Some(p) = data_file("ecpy_mcap_events/test_events_2_0.mcap") else {
+        return;
+    };
+    let mut bag = open_bag(&p).expect("mcap opens");
+    assert_eq!(bag.format(), "mcap");
+    assert_eq!(
+        bag.time_span_ns(),
+        Some((1744227144744197147, 1744227145734665546))
+    );
+    let t = bag.topic(TOPIC).expect("topic");
+    assert_eq!(t.message_count, Some(100));
+    assert_eq!(t.serialization, "cdr");
+    let mut s = Sums::default();
+    let mut first_time_base = None;
+    for_each_event_chunk(bag.as_mut(), TOPIC, None, &mut |info, c| {
+        assert_eq!((info.width, info.height), (346, 260));
+        assert_eq!(info.encoding, "libcaer_cmp");
+        first_time_base.get_or_insert(c.t_ns.first().copied());
+        s.add(c);
+        Ok(ControlFlow::Continue(()))
+    })
+    .expect("decodes");
+    assert_eq!(s.messages, 100);
+    // event_camera_py test_2.py: 360,223 OFF, 211,043 ON.
+    assert_eq!((s.n_off, s.n_on), (360_223, 211_043));
+}
+
+#[test]
+fn wrong_topic_lists_topics_with_types() {
+    let Some(p) = data_file("ecpy_mcap_events/test_events_2_0.mcap") else {
+        return;
+    };
+    let bag = open_bag(&p).expect("opens");
+    let e = bag.topic("/ouster/points").expect_err("absent").to_string();
+    assert!(e.contains("test_events_2_0.mcap"), "{e}");
+    assert!(
+        e.contains("/event_camera/events (event_camera_msgs/msg/EventPacket)"),
+        "{e}"
+    );
+}
