@@ -89,3 +89,57 @@ fn real_clouds_round_trip_through_the_pcd_writer() {
     assert_eq!(back.ring, c.ring);
     assert_eq!(back.t_ns, c.t_ns);
 }
+
+/// No real MCAP with PointCloud2 exists: write the real PCD's points with rigcal's MCAP
+/// writer and read them back through the bag reader; they must equal the PCD reader's points.
+#[test]
+fn real_cloud_through_mcap_pointcloud2_equals_pcd_reader() {
+    use rigcal::sources::bag::{for_each_pointcloud, open_bag};
+    use rigcal::sources::cdr::RosHeader;
+    use rigcal::sources::mcap_writer::McapBagWriter;
+    use std::ops::ControlFlow;
+
+    let Some(p) = data_file("opencalib_lidar2lidar/p64.pcd") else {
+        return;
+    };
+    let c = read_pcd(&p).expect("decodes");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("clouds.mcap");
+    let mut w = McapBagWriter::create(&out).expect("create");
+    let ch = w.add_pointcloud2_channel("/p64/points").expect("channel");
+    let ev = w.add_event_packet_channel("/cam/events").expect("channel");
+    for k in 0..3i64 {
+        let h = RosHeader {
+            stamp_ns: 1_000_000_000 + k * 100_000_000,
+            frame_id: "p64".into(),
+        };
+        w.write_pointcloud(ch, &h, &c).expect("write");
+    }
+    let _ = ev;
+    w.finish().expect("finish");
+    let mut bag = open_bag(&out).expect("own MCAP opens");
+    let t = bag.topic("/p64/points").expect("topic");
+    assert_eq!(t.message_type, "sensor_msgs/msg/PointCloud2");
+    assert_eq!(t.message_count, Some(3));
+    assert_eq!(
+        bag.topic("/cam/events")
+            .expect("empty channel listed")
+            .message_count,
+        Some(0)
+    );
+    assert_eq!(bag.time_span_ns(), Some((1_000_000_000, 1_200_000_000)));
+    let mut n = 0;
+    for_each_pointcloud(bag.as_mut(), "/p64/points", &mut |i, back| {
+        assert_eq!(back.x, c.x);
+        assert_eq!(back.y, c.y);
+        assert_eq!(back.z, c.z);
+        assert_eq!(back.intensity, c.intensity);
+        assert_eq!(back.ring, c.ring);
+        assert_eq!(back.stamp_ns, Some(1_000_000_000 + i as i64 * 100_000_000));
+        assert_eq!(back.frame_id, "p64");
+        n += 1;
+        Ok(ControlFlow::Continue(()))
+    })
+    .expect("reads back");
+    assert_eq!(n, 3);
+}

@@ -175,3 +175,53 @@ impl<W: Write + Seek> McapBagWriter<W> {
         Ok(self.inner.into_inner())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sources::bag::{Bag, BagMessage};
+    use crate::sources::event_packet::decode_event_packet;
+    use crate::sources::mcap_bag::McapBag;
+    use std::ops::ControlFlow;
+
+    #[test]
+    fn event_packets_round_trip_with_zstd_chunks_and_summary() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("ev.mcap");
+        let mut w = McapBagWriter::create(&path).expect("create");
+        let ch = w.add_event_packet_channel("/evk4/events").expect("channel");
+        let payloads: Vec<Vec<u8>> = (0..5u8).map(|k| vec![k; 100 + k as usize]).collect();
+        for (k, p) in payloads.iter().enumerate() {
+            let pkt = EventPacket {
+                header: RosHeader {
+                    stamp_ns: 10 + k as i64,
+                    frame_id: "evk4".into(),
+                },
+                height: 720,
+                width: 1280,
+                seq: k as u64,
+                time_base: 0,
+                encoding: "evt3",
+                is_bigendian: false,
+                events: p,
+            };
+            w.write_event_packet(ch, &pkt).expect("write");
+        }
+        w.finish().expect("finish");
+        let mut bag = McapBag::open(&path).expect("open");
+        assert!(bag.has_summary());
+        assert_eq!(bag.compressions(), ["zstd"]);
+        assert_eq!(bag.topics()[0].message_count, Some(5));
+        assert_eq!(bag.time_span_ns(), Some((10, 14)));
+        let mut got = Vec::new();
+        bag.for_each_message("/evk4/events", &mut |m: BagMessage<'_>| {
+            let p = decode_event_packet(m.data).expect("own message");
+            assert_eq!(p.seq, m.index);
+            assert_eq!(p.encoding, "evt3");
+            got.push(p.events.to_vec());
+            Ok(ControlFlow::Continue(()))
+        })
+        .expect("read");
+        assert_eq!(got, payloads);
+    }
+}

@@ -9,10 +9,12 @@ pub mod dvs_event_array; // dvs_msgs/msg/EventArray
 pub mod error;
 pub mod event_packet; // event_camera_msgs/msg/EventPacket: evt3, libcaer, libcaer_cmp
 pub mod events;
+pub mod kitti_bin; // KITTI Velodyne .bin scans
 pub mod mcap_bag; // MCAP reader: summary + index, streaming otherwise
 pub mod mcap_writer; // MCAP writer: EventPacket + PointCloud2 channels, zstd chunks, summary
 pub mod pcd; // PCD reader: ascii, binary, binary_compressed (LZF)
 pub mod pcd_writer; // PCD binary writer
+pub mod ply; // PLY: ascii, binary little/big endian
 pub mod pointcloud; // the one point-cloud type (struct-of-arrays, named optional fields)
 pub mod pointcloud2; // sensor_msgs/msg/PointCloud2 decode/encode
 pub mod rosbag2_db3; // rosbag2 sqlite3 (.db3) reader
