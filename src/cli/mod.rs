@@ -6,6 +6,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod inspect;
+
 /// rigcal: calibrate event-camera, lidar and frame-camera rigs from a TOML rig file.
 #[derive(Debug, Parser)]
 #[command(name = "rigcal", version, about, long_about = None)]
@@ -15,7 +17,10 @@ struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-enum Command {}
+enum Command {
+    /// Show what is in recordings: topics, types, counts, time span, resolution, point fields.
+    Inspect(inspect::InspectArgs),
+}
 
 /// Parses the command line and runs the command.
 pub fn run() -> ExitCode {
@@ -27,5 +32,7 @@ pub fn run() -> ExitCode {
             return ExitCode::from(code);
         }
     };
-    match cli.command {}
+    match cli.command {
+        Command::Inspect(a) => ExitCode::from(inspect::run(&a)),
+    }
 }
