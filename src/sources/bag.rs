@@ -56,7 +56,7 @@ pub type MessageVisitor<'v> =
     dyn FnMut(BagMessage<'_>) -> Result<ControlFlow<()>, SourceError> + 'v;
 
 /// A ROS 2 bag.
-pub trait Bag {
+pub trait Bag: std::fmt::Debug {
     /// The file the bag was opened from.
     fn path(&self) -> &Path;
     /// `mcap` or `rosbag2 sqlite3`.
