@@ -194,3 +194,100 @@ fn wrong_topic_lists_topics_with_types() {
         "{e}"
     );
 }
+
+// ---- EVT3 payloads: these need the EVT3 decoder of the evdecode branch. ----
+
+#[test]
+#[ignore = "needs the EVT3 decoder (branch evdecode); run with --ignored once merged"]
+fn evt3_trigger_db3_full_checksums() {
+    let Some(p) = data_file("ecc_rosbag2_db3/evt3_trigger") else {
+        return;
+    };
+    let mut bag = open_bag(&p).expect("opens");
+    assert_eq!(bag.topic(TOPIC).expect("topic").message_count, Some(105));
+    let s = sums(bag.as_mut(), None).expect("decodes");
+    // upstream evt3_decode: CD (1222326831810000, 42078718, 31656267, 41439), trigger (29096982000, 1, 0)
+    assert_eq!(
+        (s.t, s.x, s.y, s.p),
+        (1222326831810000, 42078718, 31656267, 41439)
+    );
+    assert_eq!((s.trig_t, s.trig_edge, s.trig_id), (29096982000, 1, 0));
+    assert_eq!((s.n_off, s.n_on, s.n_trig), (41030, 41439, 2));
+}
+
+#[test]
+#[ignore = "needs the EVT3 decoder (branch evdecode); run with --ignored once merged"]
+fn evt3_trigger_db3_decode_until_cases() {
+    let Some(p) = data_file("ecc_rosbag2_db3/evt3_trigger") else {
+        return;
+    };
+    let cases: [(i64, u64, u64, u64, u64, u64); 3] = [
+        (
+            14252072000,
+            29004181874000,
+            897009,
+            773502,
+            1028,
+            14252063000,
+        ),
+        (
+            14251634000,
+            28491115518000,
+            880131,
+            758865,
+            1006,
+            14251630000,
+        ),
+        (
+            14252063000,
+            28989929811000,
+            896982,
+            773451,
+            1027,
+            14252047000,
+        ),
+    ];
+    for (until, t, x, y, pp, last) in cases {
+        let mut bag = open_bag(&p).expect("opens");
+        let s = sums(bag.as_mut(), Some(until)).expect("decodes");
+        assert_eq!(
+            (s.t, s.x, s.y, s.p, s.last_t),
+            (t, x, y, pp, last),
+            "until {until}"
+        );
+    }
+}
+
+#[test]
+#[ignore = "needs the EVT3 decoder (branch evdecode); run with --ignored once merged"]
+fn ecpy_evt3_trigger_db3_counts_and_time_sum() {
+    let Some(p) = data_file("ecpy_evt3_trigger_db3") else {
+        return;
+    };
+    let mut bag = open_bag(&p).expect("opens");
+    assert_eq!(bag.topic(TOPIC).expect("topic").message_count, Some(517));
+    let mut sum_us = 0u64;
+    let mut first_t: Option<i64> = None;
+    let mut s = Sums::default();
+    for_each_event_chunk(bag.as_mut(), TOPIC, None, &mut |info, c| {
+        assert_eq!((info.width, info.height), (640, 480));
+        first_t.get_or_insert_with(|| c.t_ns[0]);
+        sum_us += c.t_ns.iter().map(|&t| (t / 1000) as u64).sum::<u64>();
+        sum_us += c
+            .triggers
+            .iter()
+            .map(|e| (e.t_ns / 1000) as u64)
+            .sum::<u64>();
+        s.add(c);
+        Ok(ControlFlow::Continue(()))
+    })
+    .expect("decodes");
+    // event_camera_py test_1.py: 218291 OFF, 125183 ON, sum_time 2885601049874 us over CD and
+    // triggers; first sensor time 7139845 us. PROVENANCE: 4157 triggers (2078 p=0, 2079 p=1),
+    // trigger id sum 24942, CD sums x 116731888, y 80879209.
+    assert_eq!((s.n_off, s.n_on), (218_291, 125_183));
+    assert_eq!(sum_us, 2_885_601_049_874);
+    assert_eq!(first_t, Some(7_139_845_000));
+    assert_eq!((s.n_trig, s.trig_edge, s.trig_id), (4157, 2079, 24942));
+    assert_eq!((s.x, s.y), (116_731_888, 80_879_209));
+}
