@@ -167,18 +167,27 @@ fn ecpy_mcap_libcaer_cmp_counts_and_summary() {
     assert_eq!(t.message_count, Some(100));
     assert_eq!(t.serialization, "cdr");
     let mut s = Sums::default();
-    let mut first_time_base = None;
+    let mut first: Option<i64> = None;
+    let mut sum_rel_us = 0u64;
     for_each_event_chunk(bag.as_mut(), TOPIC, None, &mut |info, c| {
         assert_eq!((info.width, info.height), (346, 260));
         assert_eq!(info.encoding, "libcaer_cmp");
-        first_time_base.get_or_insert(c.t_ns.first().copied());
+        let t0 = *first.get_or_insert(c.t_ns[0]);
+        sum_rel_us += c
+            .t_ns
+            .iter()
+            .map(|&t| ((t - t0) / 1000) as u64)
+            .sum::<u64>();
         s.add(c);
         Ok(ControlFlow::Continue(()))
     })
     .expect("decodes");
     assert_eq!(s.messages, 100);
-    // event_camera_py test_2.py: 360,223 OFF, 211,043 ON.
+    // event_camera_py test_2.py: 360,223 OFF, 211,043 ON; first sensor time 1744227144732712 us;
+    // sum_time 335555680277, which is the sum of event times in us relative to that first time.
     assert_eq!((s.n_off, s.n_on), (360_223, 211_043));
+    assert_eq!(first, Some(1_744_227_144_732_712_000));
+    assert_eq!(sum_rel_us, 335_555_680_277);
 }
 
 #[test]
