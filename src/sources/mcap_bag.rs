@@ -3,9 +3,13 @@
 //! Opening reads only the summary section (seek to the footer, then the summary: channels,
 //! schemas, statistics, chunk indexes), so topics, types, counts and the time span of a
 //! multi-GB file are known in milliseconds. Files without a summary (a recorder that was
-//! killed) are scanned once, streaming, to build the same table. Messages are streamed in file
-//! order from a buffered reader; memory is bounded by the largest chunk, and every record
-//! length is capped at [`MAX_RECORD_BYTES`] before the `mcap` crate allocates for it.
+//! killed) are scanned once, streaming, to build the same table.
+//!
+//! Messages of a topic are read through the chunk index when there is one: only the chunks
+//! that hold the topic are read and decompressed, messages come in log-time order (as rosbag2
+//! plays them) and are borrowed from the decompressed chunk. Without an index they stream in
+//! file order from a buffered reader. Memory is bounded by the largest chunk, and every record
+//! and chunk length is capped at [`MAX_RECORD_BYTES`] before anything is allocated for it.
 
 use std::fs::File;
 use std::io::{BufReader, Read, Seek};
@@ -14,6 +18,7 @@ use std::path::{Path, PathBuf};
 
 use mcap::sans_io::{
     LinearReaderOptions,
+    indexed_reader::{IndexedReadEvent, IndexedReader, IndexedReaderOptions, ReadOrder},
     summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions},
 };
 
@@ -33,6 +38,7 @@ pub struct McapBag {
     has_summary: bool,
     chunk_count: Option<u32>,
     compression: Vec<String>,
+    summary: Option<mcap::Summary>,
 }
 
 fn corrupt(path: &Path, what: impl std::fmt::Display) -> SourceError {
@@ -68,6 +74,7 @@ impl McapBag {
             has_summary: summary.is_some(),
             chunk_count: None,
             compression: Vec::new(),
+            summary: None,
         };
         match summary {
             Some(s) => {
@@ -106,6 +113,7 @@ impl McapBag {
                 if s.stats.is_none() {
                     bag.scan()?;
                 }
+                bag.summary = Some(s);
             }
             None => bag.scan()?,
         }
@@ -202,6 +210,73 @@ fn read_summary<R: Read + Seek>(
     Ok(r.finish())
 }
 
+impl McapBag {
+    /// Streams `topic` through the chunk index: only chunks holding the topic are read and
+    /// decompressed, messages come in log-time order and are borrowed from the decompressed
+    /// chunk (no copy).
+    fn indexed(
+        &self,
+        summary: &mcap::Summary,
+        topic: &str,
+        f: &mut MessageVisitor<'_>,
+    ) -> Result<(), SourceError> {
+        let opts = IndexedReaderOptions::new()
+            .with_order(ReadOrder::LogTime)
+            .include_topics([topic])
+            .with_record_length_limit(MAX_RECORD_BYTES);
+        let bad_index = |e: mcap::McapError| corrupt(&self.path, format!("chunk index: {e}"));
+        let mut reader = IndexedReader::new_with_options(summary, opts).map_err(bad_index)?;
+        let mut file = File::open(&self.path).map_err(|e| SourceError::io(&self.path, e))?;
+        let mut buf = Vec::new();
+        let mut index = 0u64;
+        while let Some(ev) = reader.next_event() {
+            let ev = ev.map_err(|e| SourceError::Message {
+                path: self.path.clone(),
+                topic: topic.to_string(),
+                index,
+                what: format!("invalid MCAP chunk: {e}"),
+            })?;
+            match ev {
+                IndexedReadEvent::ReadChunkRequest { offset, length } => {
+                    if offset.saturating_add(length as u64) > self.file_len {
+                        return Err(SourceError::Corrupt {
+                            path: self.path.clone(),
+                            offset,
+                            what: format!(
+                                "chunk index points {length} bytes at offset {offset}, past the end of the {}-byte file",
+                                self.file_len
+                            ),
+                        });
+                    }
+                    buf.resize(length, 0);
+                    file.seek(std::io::SeekFrom::Start(offset))
+                        .and_then(|_| file.read_exact(&mut buf))
+                        .map_err(|e| SourceError::io(&self.path, e))?;
+                    reader.insert_chunk_record_data(offset, &buf).map_err(|e| {
+                        SourceError::Corrupt {
+                            path: self.path.clone(),
+                            offset,
+                            what: format!("invalid MCAP chunk: {e}"),
+                        }
+                    })?;
+                }
+                IndexedReadEvent::Message { header, data } => {
+                    let flow = f(BagMessage {
+                        index,
+                        log_time_ns: header.log_time as i64,
+                        data,
+                    })?;
+                    index += 1;
+                    if let ControlFlow::Break(()) = flow {
+                        break;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Bag for McapBag {
     fn path(&self) -> &Path {
         &self.path
@@ -225,6 +300,11 @@ impl Bag for McapBag {
         f: &mut MessageVisitor<'_>,
     ) -> Result<(), SourceError> {
         self.topic(topic)?;
+        if let Some(s) = &self.summary
+            && !s.chunk_indexes.is_empty()
+        {
+            return self.indexed(s, topic, f);
+        }
         let mut index = 0u64;
         for m in self.reader()? {
             let m = m.map_err(|e| SourceError::Message {
@@ -247,5 +327,75 @@ impl Bag for McapBag {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeMap;
+
+    /// A file without summary or indexes (a recorder that was killed before finishing would
+    /// look the same up to the footer): topics come from a scan, messages from the linear
+    /// reader, in file order.
+    #[test]
+    fn reads_files_without_summary_by_scanning() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("nosummary.mcap");
+        {
+            let f = std::io::BufWriter::new(File::create(&path).expect("create"));
+            let mut w = mcap::WriteOptions::new()
+                .profile("ros2")
+                .emit_summary_records(false)
+                .emit_summary_offsets(false)
+                .emit_statistics(false)
+                .emit_chunk_indexes(false)
+                .emit_message_indexes(false)
+                .create(f)
+                .expect("writer");
+            let schema = w
+                .add_schema("std_msgs/msg/String", "ros2msg", b"string data")
+                .expect("schema");
+            let a = w
+                .add_channel(schema, "/a", "cdr", &BTreeMap::new())
+                .expect("channel");
+            let b = w
+                .add_channel(schema, "/b", "cdr", &BTreeMap::new())
+                .expect("channel");
+            for k in 0..5u64 {
+                let ch = if k % 2 == 0 { a } else { b };
+                let h = mcap::records::MessageHeader {
+                    channel_id: ch,
+                    sequence: k as u32,
+                    log_time: 100 - k,
+                    publish_time: 0,
+                };
+                w.write_to_known_channel(&h, &[k as u8; 3]).expect("write");
+            }
+            w.finish().expect("finish");
+        }
+        let mut bag = McapBag::open(&path).expect("open");
+        assert!(
+            bag.summary
+                .as_ref()
+                .is_none_or(|s| s.chunk_indexes.is_empty())
+        );
+        let counts: Vec<_> = bag
+            .topics()
+            .iter()
+            .map(|t| (t.name.clone(), t.message_count))
+            .collect();
+        assert_eq!(
+            counts,
+            [("/a".to_string(), Some(3)), ("/b".to_string(), Some(2))]
+        );
+        assert_eq!(bag.time_span_ns(), Some((96, 100)));
+        let mut got = Vec::new();
+        bag.for_each_message("/a", &mut |m: BagMessage<'_>| {
+            got.push((m.index, m.log_time_ns, m.data[0]));
+            Ok(ControlFlow::Continue(()))
+        })
+        .expect("read");
+        assert_eq!(got, [(0, 100, 0), (1, 98, 2), (2, 96, 4)]);
     }
 }
