@@ -204,10 +204,9 @@ fn wrong_topic_lists_topics_with_types() {
     );
 }
 
-// ---- EVT3 payloads: these need the EVT3 decoder of the evdecode branch. ----
+// ---- EVT3 payloads (decoded by sources::evt3) ----
 
 #[test]
-#[ignore = "needs the EVT3 decoder (branch evdecode); run with --ignored once merged"]
 fn evt3_trigger_db3_full_checksums() {
     let Some(p) = data_file("ecc_rosbag2_db3/evt3_trigger") else {
         return;
@@ -225,7 +224,6 @@ fn evt3_trigger_db3_full_checksums() {
 }
 
 #[test]
-#[ignore = "needs the EVT3 decoder (branch evdecode); run with --ignored once merged"]
 fn evt3_trigger_db3_decode_until_cases() {
     let Some(p) = data_file("ecc_rosbag2_db3/evt3_trigger") else {
         return;
@@ -268,7 +266,6 @@ fn evt3_trigger_db3_decode_until_cases() {
 }
 
 #[test]
-#[ignore = "needs the EVT3 decoder (branch evdecode); run with --ignored once merged"]
 fn ecpy_evt3_trigger_db3_counts_and_time_sum() {
     let Some(p) = data_file("ecpy_evt3_trigger_db3") else {
         return;

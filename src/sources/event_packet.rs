@@ -119,7 +119,7 @@ pub struct EventPacketDecoder {
     width: u16,
     height: u16,
     cmp: CmpState,
-    evt3: Option<evt3_pending::Evt3Decoder>,
+    evt3: Option<super::evt3::Evt3Decoder>,
 }
 
 #[derive(Debug, Default, Clone, Copy)]
@@ -149,7 +149,7 @@ impl EventPacketDecoder {
             width: w,
             height: h,
             cmp: CmpState::default(),
-            evt3: (enc == PacketEncoding::Evt3).then(|| evt3_pending::Evt3Decoder::new(w, h)),
+            evt3: (enc == PacketEncoding::Evt3).then(|| super::evt3::Evt3Decoder::new(w, h)),
         })
     }
 
@@ -323,28 +323,6 @@ impl EventPacketDecoder {
         }
         self.cmp = s;
         Ok(true)
-    }
-}
-
-/// Stand-in with the pinned API of `sources::evt3::Evt3Decoder` until the EVT3 decoder
-/// (branch `evdecode`) is merged: it refuses every payload with a clear error.
-mod evt3_pending {
-    use crate::sources::{DecodeError, EventChunk};
-
-    #[derive(Debug)]
-    pub struct Evt3Decoder;
-
-    impl Evt3Decoder {
-        pub fn new(_width: u16, _height: u16) -> Self {
-            Evt3Decoder
-        }
-
-        pub fn decode(&mut self, _bytes: &[u8], _out: &mut EventChunk) -> Result<(), DecodeError> {
-            Err(DecodeError::new(
-                0,
-                "evt3 payloads need the EVT3 decoder, which this build does not have yet",
-            ))
-        }
     }
 }
 
