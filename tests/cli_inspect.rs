@@ -88,3 +88,33 @@ fn exit_codes_io_and_corrupt_data() {
     let (code, _, _) = inspect(&[]);
     assert_eq!(code, 2, "usage error without files");
 }
+
+#[test]
+fn event_files_report_format_resolution_and_counts() {
+    let Some(evt3) = data_file("expelliarmus_evt/evt3_sample.raw") else {
+        return;
+    };
+    let Some(evt2) = data_file("expelliarmus_evt/evt2_sample.raw") else {
+        return;
+    };
+    let (code, out, err) = inspect(&[
+        evt3.to_str().expect("utf-8"),
+        evt2.to_str().expect("utf-8"),
+        "--json",
+        "--count",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    assert_eq!(v[0]["format"], "Prophesee RAW EVT 3.0");
+    assert_eq!(v[0]["events"]["resolution"], serde_json::json!([1280, 720]));
+    // shared/data README: 219,596 CD events (EVT3), 539,481 events (EVT2).
+    assert_eq!(v[0]["events"]["events"], 219_596);
+    assert_eq!(v[1]["format"], "Prophesee RAW EVT 2.0");
+    assert_eq!(v[1]["events"]["events"], 539_481);
+    let (code, out, _) = inspect(&[evt3.to_str().expect("utf-8")]);
+    assert_eq!(code, 0);
+    assert!(
+        out.contains("1280x720  first event at") && !out.contains("events,"),
+        "{out}"
+    );
+}

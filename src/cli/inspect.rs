@@ -8,6 +8,10 @@
 //! opt-in: `--count` decodes each event topic fully and adds the event count, the span of
 //! event times and the mean event rate.
 //!
+//! Event files (`.raw` EVT 3.0/2.0, `.dat`, AEDAT 4.0, Event Camera Dataset text) are opened
+//! with `sources::open_event_file`: format, resolution and first event time by default, the
+//! full count, span and rate with `--count`.
+//!
 //! Exit code: 0 when every file was read, 1 when one holds invalid data, 2 for I/O or usage
 //! problems (unreadable file, unknown format); the highest one wins.
 
@@ -23,12 +27,13 @@ use rigcal::sources::event_packet::{EVENT_PACKET_TYPE, decode_event_packet};
 use rigcal::sources::pcd::parse_pcd;
 use rigcal::sources::pointcloud::PointCloud;
 use rigcal::sources::pointcloud2::{POINTCLOUD2_TYPE, decode_pointcloud2_layout};
-use rigcal::sources::{kitti_bin, ply};
+use rigcal::sources::{EventChunk, EventStream, kitti_bin, open_event_file, ply};
 
 /// Arguments of `rigcal inspect`.
 #[derive(Debug, clap::Args)]
 pub struct InspectArgs {
-    /// Recordings: .mcap, .db3 or rosbag2 folders, .pcd, .ply, KITTI .bin.
+    /// Recordings: .mcap, .db3 or rosbag2 folders, .pcd, .ply, KITTI .bin, event files
+    /// (.raw, .dat, .aedat4, `t x y p` text).
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     /// Print one JSON array (one object per file) instead of text.
@@ -52,6 +57,30 @@ pub struct FileReport {
     /// Point-cloud file facts.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cloud: Option<CloudReport>,
+    /// Event-file facts (.raw, .dat, AEDAT4, text).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub events: Option<EventFileReport>,
+}
+
+/// Facts about an event file.
+#[derive(Debug, Serialize)]
+pub struct EventFileReport {
+    /// `[width, height]`, when the file states it.
+    pub resolution: Option<[u16; 2]>,
+    /// Time of the first event, ns.
+    pub first_event_ns: Option<i64>,
+    /// Events (with `--count`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub events: Option<u64>,
+    /// External-trigger events (with `--count`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub triggers: Option<u64>,
+    /// First and last event time, ns (with `--count`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub event_time_span_ns: Option<[i64; 2]>,
+    /// Mean event rate, events per second (with `--count`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub event_rate_hz: Option<f64>,
 }
 
 /// Facts about a bag.
@@ -165,7 +194,7 @@ fn kind_of(path: &Path) -> &'static str {
         Some("pcd") => "pcd",
         Some("ply") => "ply",
         Some("bin") => "kitti",
-        _ => "unknown",
+        _ => "events",
     }
 }
 
@@ -181,6 +210,7 @@ pub fn inspect_file(path: &Path, count: bool) -> Result<FileReport, SourceError>
                 format: bag.format().to_string(),
                 bag: Some(b),
                 cloud: None,
+                events: None,
             })
         }
         "pcd" => {
@@ -191,6 +221,7 @@ pub fn inspect_file(path: &Path, count: bool) -> Result<FileReport, SourceError>
                 format: format!("pcd {}", h.data.as_str()),
                 bag: None,
                 cloud: Some(cloud_report(&cloud)),
+                events: None,
             })
         }
         "ply" => Ok(FileReport {
@@ -198,19 +229,82 @@ pub fn inspect_file(path: &Path, count: bool) -> Result<FileReport, SourceError>
             format: "ply".into(),
             bag: None,
             cloud: Some(cloud_report(&ply::read_ply(path)?)),
+            events: None,
         }),
         "kitti" => Ok(FileReport {
             path: shown,
             format: "kitti bin".into(),
             bag: None,
             cloud: Some(cloud_report(&kitti_bin::read_kitti_bin(path)?)),
+            events: None,
         }),
-        _ => Err(SourceError::Unsupported {
-            path: path.to_path_buf(),
-            what: "file type: expected .mcap, .db3 or a rosbag2 folder, .pcd, .ply or KITTI .bin"
-                .into(),
-        }),
+        _ => {
+            let mut stream = match open_event_file(path) {
+                Err(SourceError::Unsupported { .. }) => {
+                    return Err(SourceError::Unsupported {
+                        path: path.to_path_buf(),
+                        what: "file type: expected .mcap, .db3 or a rosbag2 folder, .pcd, .ply, \
+                               KITTI .bin, or an event file (.raw, .dat, AEDAT4, `t x y p` text)"
+                            .into(),
+                    });
+                }
+                r => r?,
+            };
+            let format = stream.format().to_string();
+            let e = inspect_event_stream(stream.as_mut(), count)?;
+            Ok(FileReport {
+                path: shown,
+                format,
+                bag: None,
+                cloud: None,
+                events: Some(e),
+            })
+        }
     }
+}
+
+fn inspect_event_stream(
+    s: &mut dyn EventStream,
+    count: bool,
+) -> Result<EventFileReport, SourceError> {
+    let mut r = EventFileReport {
+        resolution: s.resolution().map(|r| [r.width, r.height]),
+        first_event_ns: None,
+        events: None,
+        triggers: None,
+        event_time_span_ns: None,
+        event_rate_hz: None,
+    };
+    let mut chunk = EventChunk::default();
+    let (mut n, mut nt, mut lo, mut hi) = (0u64, 0u64, i64::MAX, i64::MIN);
+    while s.read_chunk(&mut chunk)? {
+        if r.first_event_ns.is_none() {
+            r.first_event_ns = chunk.t_ns.first().copied();
+        }
+        if !count {
+            if r.first_event_ns.is_some() {
+                break;
+            }
+            continue;
+        }
+        n += chunk.len() as u64;
+        nt += chunk.triggers.len() as u64;
+        if let (Some(&a), Some(&b)) = (chunk.t_ns.first(), chunk.t_ns.last()) {
+            lo = lo.min(a);
+            hi = hi.max(b);
+        }
+    }
+    if count {
+        r.events = Some(n);
+        r.triggers = Some(nt);
+        if n > 0 {
+            r.event_time_span_ns = Some([lo, hi]);
+            if hi > lo {
+                r.event_rate_hz = Some(n as f64 / ((hi - lo) as f64 * 1e-9));
+            }
+        }
+    }
+    Ok(r)
 }
 
 fn cloud_report(c: &PointCloud) -> CloudReport {
@@ -356,6 +450,25 @@ fn print_text(r: &FileReport) {
             }
             println!("{line}");
         }
+    }
+    if let Some(e) = &r.events {
+        let mut parts = Vec::new();
+        if let Some([w, h]) = e.resolution {
+            parts.push(format!("{w}x{h}"));
+        }
+        if let Some(t) = e.first_event_ns {
+            parts.push(format!("first event at {} s", fmt_ns(t)));
+        }
+        if let (Some(n), Some(nt)) = (e.events, e.triggers) {
+            parts.push(format!("{n} events, {nt} triggers"));
+        }
+        if let Some([a, z]) = e.event_time_span_ns {
+            let rate = e
+                .event_rate_hz
+                .map_or(String::new(), |r| format!(", {:.3} Mev/s", r * 1e-6));
+            parts.push(format!("({} .. {} s{rate})", fmt_ns(a), fmt_ns(z)));
+        }
+        println!("  {}", parts.join("  "));
     }
     if let Some(c) = &r.cloud {
         println!(
