@@ -41,12 +41,28 @@ pub struct McapBag {
     summary: Option<mcap::Summary>,
 }
 
-fn corrupt(path: &Path, what: impl std::fmt::Display) -> SourceError {
-    // The mcap crate's errors do not carry an offset; say where we were instead.
+/// The mcap crate's errors carry no offset, so the offset reported is where the reader was:
+/// the end of the bytes read so far (streaming), the last seek target (summary), or the chunk
+/// being decoded (indexed).
+fn corrupt(path: &Path, offset: u64, what: impl std::fmt::Display) -> SourceError {
     SourceError::Corrupt {
         path: path.to_path_buf(),
-        offset: 0,
-        what: format!("invalid MCAP: {what}"),
+        offset,
+        what: format!("invalid MCAP (found by the reader at this position): {what}"),
+    }
+}
+
+/// A reader that counts the bytes it has handed out, so streaming errors can name a place.
+struct CountingReader<R> {
+    inner: R,
+    count: std::rc::Rc<std::cell::Cell<u64>>,
+}
+
+impl<R: Read> Read for CountingReader<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        self.count.set(self.count.get() + n as u64);
+        Ok(n)
     }
 }
 
@@ -135,21 +151,34 @@ impl McapBag {
         &self.compression
     }
 
-    fn reader(&self) -> Result<mcap::io::MessageReader<BufReader<File>>, SourceError> {
+    /// A streaming reader in file order, and the counter of bytes it has consumed.
+    #[allow(clippy::type_complexity)]
+    fn reader(
+        &self,
+    ) -> Result<
+        (
+            mcap::io::MessageReader<CountingReader<BufReader<File>>>,
+            std::rc::Rc<std::cell::Cell<u64>>,
+        ),
+        SourceError,
+    > {
         let f = File::open(&self.path).map_err(|e| SourceError::io(&self.path, e))?;
         let opts = LinearReaderOptions::default().with_record_length_limit(MAX_RECORD_BYTES);
-        Ok(mcap::io::MessageReader::new_with_options(
-            BufReader::with_capacity(1 << 20, f),
-            opts,
-        ))
+        let count = std::rc::Rc::new(std::cell::Cell::new(0));
+        let src = CountingReader {
+            inner: BufReader::with_capacity(1 << 20, f),
+            count: count.clone(),
+        };
+        Ok((mcap::io::MessageReader::new_with_options(src, opts), count))
     }
 
     /// Builds the topic table by streaming every message once (files without statistics).
     fn scan(&mut self) -> Result<(), SourceError> {
         let mut topics: Vec<TopicInfo> = Vec::new();
         let mut span: Option<(i64, i64)> = None;
-        for m in self.reader()? {
-            let m = m.map_err(|e| corrupt(&self.path, e))?;
+        let (reader, pos) = self.reader()?;
+        for m in reader {
+            let m = m.map_err(|e| corrupt(&self.path, pos.get(), e))?;
             let t = m.log_time as i64;
             span = Some(span.map_or((t, t), |(a, b)| (a.min(t), b.max(t))));
             match topics.iter_mut().find(|x| x.name == m.channel.topic) {
@@ -195,14 +224,16 @@ fn read_summary<R: Read + Seek>(
     let mut opts = SummaryReaderOptions::default().with_file_size(file_len);
     opts.record_length_limit = Some(MAX_RECORD_BYTES);
     let mut r = SummaryReader::new_with_options(opts);
+    let mut at = 0u64;
     while let Some(ev) = r.next_event() {
-        match ev.map_err(|e| corrupt(path, e))? {
+        match ev.map_err(|e| corrupt(path, at, format!("summary section: {e}")))? {
             SummaryReadEvent::ReadRequest(n) => {
                 let got = f.read(r.insert(n)).map_err(|e| SourceError::io(path, e))?;
                 r.notify_read(got);
             }
             SummaryReadEvent::SeekRequest(to) => {
                 let pos = f.seek(to).map_err(|e| SourceError::io(path, e))?;
+                at = pos;
                 r.notify_seeked(pos);
             }
         }
@@ -224,20 +255,27 @@ impl McapBag {
             .with_order(ReadOrder::LogTime)
             .include_topics([topic])
             .with_record_length_limit(MAX_RECORD_BYTES);
-        let bad_index = |e: mcap::McapError| corrupt(&self.path, format!("chunk index: {e}"));
+        let bad_index = |e: mcap::McapError| SourceError::Message {
+            path: self.path.clone(),
+            topic: topic.to_string(),
+            index: 0,
+            what: format!("invalid MCAP chunk index in the summary section: {e}"),
+        };
         let mut reader = IndexedReader::new_with_options(summary, opts).map_err(bad_index)?;
         let mut file = File::open(&self.path).map_err(|e| SourceError::io(&self.path, e))?;
         let mut buf = Vec::new();
         let mut index = 0u64;
+        let mut chunk_at = 0u64;
         while let Some(ev) = reader.next_event() {
             let ev = ev.map_err(|e| SourceError::Message {
                 path: self.path.clone(),
                 topic: topic.to_string(),
                 index,
-                what: format!("invalid MCAP chunk: {e}"),
+                what: format!("invalid MCAP chunk (last chunk read at byte {chunk_at}): {e}"),
             })?;
             match ev {
                 IndexedReadEvent::ReadChunkRequest { offset, length } => {
+                    chunk_at = offset;
                     if offset.saturating_add(length as u64) > self.file_len {
                         return Err(SourceError::Corrupt {
                             path: self.path.clone(),
@@ -306,12 +344,16 @@ impl Bag for McapBag {
             return self.indexed(s, topic, f);
         }
         let mut index = 0u64;
-        for m in self.reader()? {
+        let (reader, pos) = self.reader()?;
+        for m in reader {
             let m = m.map_err(|e| SourceError::Message {
                 path: self.path.clone(),
                 topic: topic.to_string(),
                 index,
-                what: format!("invalid MCAP record before this message: {e}"),
+                what: format!(
+                    "invalid MCAP record before this message (within the first {} bytes): {e}",
+                    pos.get()
+                ),
             })?;
             if m.channel.topic != topic {
                 continue;
