@@ -10,6 +10,7 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 use rigcal::sources::bag::{Bag, BagMessage, for_each_event_chunk, for_each_pointcloud, open_bag};
+use rigcal::sources::bag_event_stream::open_bag_event_stream;
 use rigcal::sources::cdr::{CdrWriter, RosHeader};
 use rigcal::sources::event_packet::{
     EventPacket, EventPacketDecoder, decode_event_packet, encode_event_packet,
@@ -153,6 +154,29 @@ fn mutated_real_files_never_panic_in_any_reader() {
                             "error without file: {s}"
                         );
                         errors += 1;
+                    }
+                }
+                // The pull/seek stream over the event topic, when the topic survived.
+                if let Ok(mut st) = open_bag_event_stream(&p, "/event_camera/events") {
+                    let mut c = EventChunk::default();
+                    let mut res = Ok(());
+                    for _ in 0..3 {
+                        match st.read_chunk(&mut c) {
+                            Ok(true) => {}
+                            Ok(false) => break,
+                            Err(e) => {
+                                res = Err(e);
+                                break;
+                            }
+                        }
+                    }
+                    if res.is_ok() {
+                        res = st
+                            .seek(i64::MAX / 2)
+                            .and_then(|_| st.read_chunk(&mut c).map(|_| ()));
+                    }
+                    if let Err(e) = res {
+                        assert!(e.to_string().contains(&format!("m{fi}_{k}.{ext}")), "{e}");
                     }
                 }
                 std::fs::remove_file(&p).expect("remove temp");

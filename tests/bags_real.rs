@@ -297,3 +297,102 @@ fn ecpy_evt3_trigger_db3_counts_and_time_sum() {
     assert_eq!((s.n_trig, s.trig_edge, s.trig_id), (4157, 2079, 24942));
     assert_eq!((s.x, s.y), (116_731_888, 80_879_209));
 }
+
+// ---- bag event topics as EventStream (chunks + seek) ----
+
+fn drain(s: &mut dyn rigcal::sources::EventStream) -> EventChunk {
+    let mut all = EventChunk::default();
+    let mut c = EventChunk::default();
+    while s.read_chunk(&mut c).expect("decodes") {
+        all.x.extend_from_slice(&c.x);
+        all.y.extend_from_slice(&c.y);
+        all.t_ns.extend_from_slice(&c.t_ns);
+        all.polarity.extend_from_slice(&c.polarity);
+        all.triggers.extend_from_slice(&c.triggers);
+    }
+    all
+}
+
+#[test]
+fn bag_event_stream_reproduces_checksums_db3_and_mcap() {
+    use rigcal::sources::bag_event_stream::open_bag_event_stream;
+    use rigcal::sources::{EventFormat, Resolution};
+    let Some(db3) = data_file("ecc_rosbag2_db3/libcaer_rollover") else {
+        return;
+    };
+    let mut s = open_bag_event_stream(&db3, TOPIC).expect("opens");
+    assert_eq!(s.format(), EventFormat::Ros2Bag);
+    assert_eq!(
+        s.resolution(),
+        Some(Resolution {
+            width: 640,
+            height: 480
+        })
+    );
+    let all = drain(s.as_mut());
+    let mut sums = Sums::default();
+    sums.add(&all);
+    assert_eq!(
+        (sums.t, sums.x, sums.y, sums.p),
+        (15762826572202229126, 111651612, 82801007, 181908)
+    );
+
+    let Some(mcap) = data_file("ecpy_mcap_events/test_events_2_0.mcap") else {
+        return;
+    };
+    let mut s = open_bag_event_stream(&mcap, TOPIC).expect("opens");
+    assert_eq!(
+        s.resolution(),
+        Some(Resolution {
+            width: 346,
+            height: 260
+        })
+    );
+    let all = drain(s.as_mut());
+    let on = all.polarity.iter().filter(|&&p| p).count();
+    assert_eq!((all.len() - on, on), (360_223, 211_043));
+
+    let Some(evt3) = data_file("ecc_rosbag2_db3/evt3_trigger") else {
+        return;
+    };
+    let mut s = open_bag_event_stream(&evt3, TOPIC).expect("opens");
+    let mut sums = Sums::default();
+    sums.add(&drain(s.as_mut()));
+    assert_eq!(
+        (sums.t, sums.x, sums.y, sums.p),
+        (1222326831810000, 42078718, 31656267, 41439)
+    );
+    assert_eq!(
+        (sums.trig_t, sums.trig_edge, sums.trig_id),
+        (29096982000, 1, 0)
+    );
+}
+
+#[test]
+fn bag_event_stream_seeks_forward_and_backward_exactly() {
+    use rigcal::sources::bag_event_stream::open_bag_event_stream;
+    for rel in [
+        "ecpy_evt3_trigger_db3",
+        "ecpy_mcap_events/test_events_2_0.mcap",
+    ] {
+        let Some(p) = data_file(rel) else { return };
+        let mut s = open_bag_event_stream(&p, TOPIC).expect("opens");
+        let all = drain(s.as_mut());
+        let n = all.len();
+        for frac in [0.6, 0.3, 0.95, 0.0] {
+            let target = all.t_ns[(n as f64 * frac) as usize];
+            let k = all
+                .t_ns
+                .iter()
+                .position(|&t| t >= target)
+                .expect("target exists");
+            s.seek(target).expect("seek");
+            let mut c = EventChunk::default();
+            assert!(s.read_chunk(&mut c).expect("decodes"), "{rel} {frac}");
+            let m = c.len().min(1000);
+            assert_eq!(&c.t_ns[..m], &all.t_ns[k..k + m], "{rel} seek to {target}");
+            assert_eq!(&c.x[..m], &all.x[k..k + m]);
+            assert_eq!(&c.y[..m], &all.y[k..k + m]);
+        }
+    }
+}

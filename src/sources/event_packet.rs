@@ -112,8 +112,9 @@ impl PacketEncoding {
     pub const SUPPORTED: &'static str = "evt3, libcaer, libcaer_cmp";
 }
 
-/// Decodes the payloads of consecutive packets of one topic (state carries across packets).
-#[derive(Debug)]
+/// Decodes the payloads of consecutive packets of one topic (state carries across packets;
+/// `Clone` snapshots it, which is how bag streams index seek points).
+#[derive(Clone, Debug)]
 pub struct EventPacketDecoder {
     encoding: PacketEncoding,
     width: u16,

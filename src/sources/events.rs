@@ -111,6 +111,8 @@ pub enum EventFormat {
     Aedat4,
     /// Event Camera Dataset text, one `t x y p` line per event, `t` in seconds.
     EcdText,
+    /// An event topic of a ROS 2 bag (MCAP or sqlite3): `EventPacket` or `dvs_msgs/EventArray`.
+    Ros2Bag,
 }
 
 impl std::fmt::Display for EventFormat {
@@ -121,6 +123,7 @@ impl std::fmt::Display for EventFormat {
             EventFormat::Dat => "Prophesee DAT",
             EventFormat::Aedat4 => "iniVation AEDAT 4.0",
             EventFormat::EcdText => "Event Camera Dataset text",
+            EventFormat::Ros2Bag => "ROS 2 bag event topic",
         })
     }
 }

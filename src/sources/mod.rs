@@ -5,6 +5,7 @@
 
 pub mod aedat4;
 pub mod bag; // common "messages by topic" interface of ROS 2 bags, typed topic readers
+pub mod bag_event_stream; // a bag event topic as an EventStream (chunks, seek)
 pub mod cdr; // CDR (XCDR1) reader/writer, ROS 2 header
 pub mod dat;
 pub mod dvs_event_array; // dvs_msgs/msg/EventArray
