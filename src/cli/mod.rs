@@ -11,9 +11,18 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod check;
+mod schema;
+
 /// rigcal: calibrate event-camera, lidar and frame-camera rigs from a TOML rig file.
 #[derive(Debug, Parser)]
-#[command(name = "rigcal", version, about, long_about = None)]
+#[command(
+    name = "rigcal",
+    version,
+    about,
+    long_about = None,
+    after_help = "Exit codes:\n  0  success (the rig file and its data are valid)\n  1  invalid rig file or data\n  2  usage error, or the rig file cannot be read"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -21,6 +30,13 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Validate a rig file and check that its data exists, then print a summary.
+    #[command(
+        after_help = "Exit codes:\n  0  the rig file and its data are valid\n  1  invalid rig file, or missing/unreadable data\n  2  usage error, or the rig file cannot be read (missing, a directory)"
+    )]
+    Check(check::CheckArgs),
+    /// Print the JSON Schema of the rig file (as committed in schemas/rig.schema.json).
+    Schema,
     /// Show what is in recordings: topics, types, counts, time span, resolution, point fields.
     Inspect(inspect::InspectArgs),
     /// Export a calibration for Kalibr, OpenCV or ROS.
@@ -73,6 +89,8 @@ pub fn run() -> ExitCode {
         }
     };
     match cli.command {
+        Command::Check(args) => check::run(&args),
+        Command::Schema => schema::run(),
         Command::Inspect(a) => ExitCode::from(inspect::run(&a)),
         Command::Export { calib, format, out } => export::run(&calib, &format, out.as_ref()),
         Command::Diff {

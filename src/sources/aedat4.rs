@@ -208,6 +208,14 @@ pub fn decode_event_packet(
     out: &mut EventChunk,
 ) -> Result<(), DecodeError> {
     let (elements, n) = packet_elements(fb, 16)?;
+    if n > MAX_CHUNK_EVENTS {
+        return Err(DecodeError::new(
+            0,
+            format!(
+                "event packet holds {n} events; rigcal reads packets of at most {MAX_CHUNK_EVENTS}"
+            ),
+        ));
+    }
     let (w, h) = resolution.map_or((i16::MAX as i32 + 1, i16::MAX as i32 + 1), |r| {
         (r.width as i32, r.height as i32)
     });
@@ -320,7 +328,11 @@ impl Aedat4Source {
                 .read_to_end(&mut self.decompressed)
                 .map(|_| ()),
             Compression::Zstd => zstd::stream::read::Decoder::new(&self.compressed[..])
-                .and_then(|d| d.take(limit).read_to_end(&mut self.decompressed))
+                .and_then(|mut d| {
+                    // A hostile frame may declare a huge window; 32 MiB covers any packet.
+                    d.window_log_max(25)?;
+                    d.take(limit).read_to_end(&mut self.decompressed)
+                })
                 .map(|_| ()),
         };
         r.map_err(|e| self.corrupt(at, format!("packet does not decompress: {e}")))?;
