@@ -4,6 +4,7 @@
 
 mod diff;
 mod export;
+mod inspect;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -36,6 +37,8 @@ enum Command {
     Check(check::CheckArgs),
     /// Print the JSON Schema of the rig file (as committed in schemas/rig.schema.json).
     Schema,
+    /// Show what is in recordings: topics, types, counts, time span, resolution, point fields.
+    Inspect(inspect::InspectArgs),
     /// Export a calibration for Kalibr, OpenCV or ROS.
     ///
     /// Formats: `kalibr` (camchain.yaml), `opencv` (FileStorage YAML with stereo R, T),
@@ -88,6 +91,7 @@ pub fn run() -> ExitCode {
     match cli.command {
         Command::Check(args) => check::run(&args),
         Command::Schema => schema::run(),
+        Command::Inspect(a) => ExitCode::from(inspect::run(&a)),
         Command::Export { calib, format, out } => export::run(&calib, &format, out.as_ref()),
         Command::Diff {
             files,
