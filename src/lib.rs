@@ -20,6 +20,7 @@ pub mod events;
 pub mod geometry;
 pub mod graph;
 pub mod init;
+pub mod lidar;
 pub mod sim;
 pub mod solve;
 pub mod sources;

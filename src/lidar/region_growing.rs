@@ -1,0 +1,241 @@
+//! Plane segmentation by region growing on the normal graph, each region cleaned by RANSAC.
+//!
+//! Seeds are taken flattest first (ascending surface variation, ties by index, so the result
+//! does not depend on thread scheduling). A region grows breadth-first over the k-NN graph of
+//! [`Normals`]: a neighbour joins when its normal is within
+//! [`RegionGrowingOptions::max_angle_rad`] of the region's plane normal **and** it lies within
+//! [`RegionGrowingOptions::max_distance_m`] of that plane. The region's plane is refitted
+//! (least squares over its points so far) each time the region doubles in size, so that the
+//! seed's noisy normal is soon replaced by a well-determined one; the distance test keeps two
+//! parallel surfaces (a target in front of a wall) apart and the angle test stops at the
+//! edges of a box, where the normals turn by 90°.
+//!
+//! Each finished region of at least [`RegionGrowingOptions::min_points`] points is cleaned by
+//! [`ransac_plane`] with the same distance threshold (points of a neighbouring surface near a
+//! shared edge are dropped) and refitted; smaller regions are discarded.
+
+use std::collections::VecDeque;
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::LidarError;
+use super::normals::{NormalOptions, Normals, estimate_normals};
+use super::plane::{PlaneFit, fit_from_moments};
+use super::ransac_plane::{RansacOptions, ransac_plane};
+
+/// Options of [`grow_planes`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RegionGrowingOptions {
+    /// Largest angle between a point's normal and the region's normal, radians.
+    /// Default 20° (k-NN normals under 1–2 cm range noise scatter by several degrees).
+    pub max_angle_rad: f64,
+    /// Largest distance of a joining point to the region's plane, metres. Default 0.04
+    /// (≈ 3σ for σ = 1–1.5 cm); also the RANSAC clean-up threshold.
+    pub max_distance_m: f64,
+    /// Smallest region kept, points. Default 30.
+    pub min_points: usize,
+    /// Seeds are only taken from points with a surface variation below this. Default 0.05.
+    pub max_seed_curvature: f64,
+    /// Seed of the RANSAC clean-up. Default `0x5eed`.
+    pub seed: u64,
+}
+
+impl Default for RegionGrowingOptions {
+    fn default() -> Self {
+        RegionGrowingOptions {
+            max_angle_rad: 20f64.to_radians(),
+            max_distance_m: 0.04,
+            min_points: 30,
+            max_seed_curvature: 0.05,
+            seed: 0x5eed,
+        }
+    }
+}
+
+/// One planar segment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlaneSegment {
+    /// Its points (indices into the point list), ascending.
+    pub indices: Vec<u32>,
+    /// Least-squares plane of those points (normal towards the sensor).
+    pub fit: PlaneFit,
+}
+
+const UNLABELLED: u32 = u32::MAX;
+
+/// Grows planar regions over the normal graph (see the module documentation). Segments are
+/// returned largest first (ties by their smallest point index).
+pub fn grow_planes(
+    points: &[Vector3<f64>],
+    normals: &Normals,
+    options: &RegionGrowingOptions,
+) -> Result<Vec<PlaneSegment>, LidarError> {
+    if normals.len() != points.len() {
+        return Err(LidarError::FieldLength {
+            field: "normals",
+            expected: points.len(),
+            found: normals.len(),
+        });
+    }
+    if !(options.max_distance_m.is_finite() && options.max_distance_m > 0.0) {
+        return Err(LidarError::InvalidOption {
+            name: "max_distance_m",
+            value: options.max_distance_m,
+            expected: "a positive distance in metres",
+        });
+    }
+    let cos_max = options.max_angle_rad.cos();
+    let mut order: Vec<u32> = (0..points.len() as u32)
+        .filter(|&i| {
+            normals.normal[i as usize].is_some()
+                && normals.curvature[i as usize] <= options.max_seed_curvature
+        })
+        .collect();
+    order.sort_by(|&a, &b| {
+        normals.curvature[a as usize]
+            .total_cmp(&normals.curvature[b as usize])
+            .then(a.cmp(&b))
+    });
+
+    let mut label = vec![UNLABELLED; points.len()];
+    let mut regions: Vec<Vec<u32>> = vec![];
+    let mut queue = VecDeque::new();
+    for &seed in &order {
+        if label[seed as usize] != UNLABELLED {
+            continue;
+        }
+        let region_id = regions.len() as u32;
+        let Some(n0) = normals.normal[seed as usize] else {
+            continue;
+        };
+        let origin = points[seed as usize];
+        let mut normal = n0;
+        let mut offset_point = origin;
+        // running moments about the seed point (numerically safe: points are near it)
+        let mut sum = Vector3::zeros();
+        let mut sum_sq = Matrix3::zeros();
+        let mut members = vec![seed];
+        let mut next_refit = 8usize;
+        label[seed as usize] = region_id;
+        queue.clear();
+        queue.push_back(seed);
+        while let Some(i) = queue.pop_front() {
+            for &j in normals.neighbours_of(i as usize) {
+                let ju = j as usize;
+                if label[ju] != UNLABELLED {
+                    continue;
+                }
+                let Some(nj) = normals.normal[ju] else {
+                    continue;
+                };
+                if nj.dot(&normal).abs() < cos_max {
+                    continue;
+                }
+                if normal.dot(&(points[ju] - offset_point)).abs() > options.max_distance_m {
+                    continue;
+                }
+                label[ju] = region_id;
+                members.push(j);
+                let q = points[ju] - origin;
+                sum += q;
+                sum_sq += q * q.transpose();
+                queue.push_back(j);
+                if members.len() >= next_refit {
+                    next_refit *= 2;
+                    let m = members.len() as f64;
+                    let mean = sum / m;
+                    let cov = sum_sq / m - mean * mean.transpose();
+                    if let Some(fit) = fit_from_moments(origin + mean, &cov, members.len()) {
+                        normal = fit.plane.normal;
+                        offset_point = fit.centroid;
+                    }
+                }
+            }
+        }
+        regions.push(members);
+    }
+
+    let ransac = RansacOptions {
+        distance_threshold_m: options.max_distance_m,
+        seed: options.seed,
+        ..Default::default()
+    };
+    let mut segments: Vec<PlaneSegment> = regions
+        .into_iter()
+        .filter(|r| r.len() >= options.min_points.max(3))
+        .filter_map(|mut r| {
+            r.sort_unstable();
+            let cleaned = ransac_plane(points, &r, &ransac)?;
+            (cleaned.inliers.len() >= options.min_points.max(3)).then_some(PlaneSegment {
+                indices: cleaned.inliers,
+                fit: cleaned.fit,
+            })
+        })
+        .collect();
+    segments.sort_by(|a, b| {
+        b.indices
+            .len()
+            .cmp(&a.indices.len())
+            .then(a.indices[0].cmp(&b.indices[0]))
+    });
+    Ok(segments)
+}
+
+/// Normals then region growing, with default normal options except the given ones: the
+/// one-call plane segmentation of a scan.
+pub fn segment_planes(
+    points: &[Vector3<f64>],
+    normal_options: &NormalOptions,
+    growing: &RegionGrowingOptions,
+) -> Result<(Normals, Vec<PlaneSegment>), LidarError> {
+    let normals = estimate_normals(points, normal_options)?;
+    let segments = grow_planes(points, &normals, growing)?;
+    Ok((normals, segments))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two perpendicular walls meeting at an edge, and a parallel plane 0.2 m in front of one.
+    #[test]
+    fn perpendicular_and_parallel_planes_are_separated() {
+        let mut pts = vec![];
+        for a in 0..40 {
+            for b in 0..30 {
+                let (u, v) = (a as f64 * 0.025, b as f64 * 0.025);
+                pts.push(Vector3::new(3.0, u, v)); // wall A: x = 3, y ∈ [0, 1)
+                pts.push(Vector3::new(3.0 - u - 0.025, 0.0 - 0.0001 * u, v)); // wall B: y = 0
+            }
+        }
+        let n_walls = pts.len();
+        for a in 0..16 {
+            for b in 0..16 {
+                pts.push(Vector3::new(
+                    2.8,
+                    0.3 + a as f64 * 0.025,
+                    0.2 + b as f64 * 0.025,
+                ));
+            }
+        }
+        let (normals, segments) =
+            segment_planes(&pts, &NormalOptions::default(), &Default::default()).unwrap();
+        assert_eq!(normals.len(), pts.len());
+        assert_eq!(
+            segments.len(),
+            3,
+            "{:?}",
+            segments.iter().map(|s| s.indices.len()).collect::<Vec<_>>()
+        );
+        // the front plate is its own segment, with all its points
+        let plate = segments
+            .iter()
+            .find(|s| (s.fit.plane.d - 2.8).abs() < 1e-6)
+            .expect("the plate at x = 2.8 is found");
+        assert_eq!(plate.indices.len(), 256);
+        assert!(plate.indices.iter().all(|&i| i as usize >= n_walls));
+        for s in &segments {
+            assert!(s.fit.rms() < 1e-3);
+        }
+    }
+}
