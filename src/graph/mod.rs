@@ -2,6 +2,7 @@
 //! losses. The graph describes a problem; `solve` solves it.
 
 pub mod factor;
+pub mod factors;
 pub mod key;
 pub mod values;
 
