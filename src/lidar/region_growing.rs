@@ -27,14 +27,18 @@ use super::ransac_plane::{RansacOptions, ransac_plane};
 #[derive(Clone, Debug, PartialEq)]
 pub struct RegionGrowingOptions {
     /// Largest angle between a point's normal and the region's normal, radians.
-    /// Default 20° (k-NN normals under 1–2 cm range noise scatter by several degrees).
+    /// Default 25°: k-NN normals under 1–2 cm range noise scatter by up to ~10°; the distance
+    /// test does the fine separation, the angle test stops growth at edges (where it is 90°).
     pub max_angle_rad: f64,
     /// Largest distance of a joining point to the region's plane, metres. Default 0.04
     /// (≈ 3σ for σ = 1–1.5 cm); also the RANSAC clean-up threshold.
     pub max_distance_m: f64,
     /// Smallest region kept, points. Default 30.
     pub min_points: usize,
-    /// Seeds are only taken from points with a surface variation below this. Default 0.05.
+    /// Seeds are only taken from points with a surface variation `λ₀/(λ₀+λ₁+λ₂)` below this.
+    /// Default 0.3, which only rules out near-isotropic scatter (1/3): where the range noise
+    /// is comparable to the neighbour spacing (a dense face close to the sensor) even a flat
+    /// surface's variation reaches 0.2–0.25, so a tighter limit would leave it unseeded.
     pub max_seed_curvature: f64,
     /// Seed of the RANSAC clean-up. Default `0x5eed`.
     pub seed: u64,
@@ -43,10 +47,10 @@ pub struct RegionGrowingOptions {
 impl Default for RegionGrowingOptions {
     fn default() -> Self {
         RegionGrowingOptions {
-            max_angle_rad: 20f64.to_radians(),
+            max_angle_rad: 25f64.to_radians(),
             max_distance_m: 0.04,
             min_points: 30,
-            max_seed_curvature: 0.05,
+            max_seed_curvature: 0.3,
             seed: 0x5eed,
         }
     }

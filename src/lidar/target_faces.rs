@@ -150,24 +150,24 @@ pub fn find_target_faces(
             continue;
         };
         let measured = rect.size();
-        let best = shape
-            .axes()
-            .filter_map(|axis| {
-                let (sides, side_axes) = shape.face(axis)?;
-                let err = (measured[0] - sides[0])
-                    .abs()
-                    .max((measured[1] - sides[1]).abs());
-                (err <= tol).then_some((err, axis, side_axes))
-            })
-            .min_by(|a, b| a.0.total_cmp(&b.0));
-        if let Some((error, axis, side_axes)) = best {
-            candidates.push(Candidate {
-                segment: s,
-                rectangle: rect,
-                axis,
-                side_axes,
-                error,
-            });
+        // every face axis whose sides match: near-ties (a 0.57 × 0.35 patch fits both
+        // 0.6 × 0.4 and 0.6 × 0.3 within tolerance) are settled by the box's geometry
+        for axis in shape.axes() {
+            let Some((sides, side_axes)) = shape.face(axis) else {
+                continue;
+            };
+            let error = (measured[0] - sides[0])
+                .abs()
+                .max((measured[1] - sides[1]).abs());
+            if error <= tol {
+                candidates.push(Candidate {
+                    segment: s,
+                    rectangle: rect,
+                    axis,
+                    side_axes,
+                    error,
+                });
+            }
         }
     }
 
@@ -215,7 +215,7 @@ fn fit_together(
     size: &[f64; 3],
     o: &TargetFaceOptions,
 ) -> bool {
-    if a.axis == b.axis {
+    if a.axis == b.axis || a.segment == b.segment {
         return false;
     }
     let (pa, pb) = (
