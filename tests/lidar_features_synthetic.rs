@@ -10,18 +10,7 @@ use std::collections::BTreeMap;
 use std::sync::OnceLock;
 
 use common::*;
-use nalgebra::Vector3;
 use rigcal::lidar::*;
-
-const SIGMA: f64 = 0.015;
-
-/// Faces, edge points and per-point labels of one scan.
-struct Extracted {
-    points: Vec<Vector3<f64>>,
-    labels: Vec<Label>,
-    faces: Vec<TargetFace>,
-    edges: Vec<TargetEdgePoint>,
-}
 
 /// Every view's extraction, computed once and shared by the tests (each scan takes ~0.5 s in a
 /// debug build).
@@ -32,51 +21,11 @@ fn extracted() -> &'static [(rigcal::geometry::SE3, Extracted)] {
             .into_iter()
             .enumerate()
             .map(|(v, pose)| {
-                let ex = extract(&pose, 100 + v as u64);
+                let ex = extract(&pose, SIGMA, 100 + v as u64);
                 (pose, ex)
             })
             .collect()
     })
-}
-
-fn extract(pose: &rigcal::geometry::SE3, seed: u64) -> Extracted {
-    let (cloud, labels) = cast(
-        &scene_with_target(pose),
-        &ScanPattern::hdl64_front(),
-        SIGMA,
-        seed,
-    );
-    let finite = finite_points(&cloud);
-    assert_eq!(
-        finite.points.len(),
-        cloud.len(),
-        "the ray caster writes finite points only"
-    );
-    let (_, segments) = segment_planes(
-        &finite.points,
-        &NormalOptions::default(),
-        &RegionGrowingOptions::default(),
-    )
-    .expect("segmentation");
-    let shape = TargetShape::Box {
-        size_m: TARGET_SIZE,
-    };
-    let faces = find_target_faces(
-        &finite.points,
-        &segments,
-        &shape,
-        &TargetFaceOptions::default(),
-    );
-    let opts = RingEdgeOptions::default();
-    let rings = ring_indices(&finite.points, cloud.ring.as_deref(), &opts).expect("rings");
-    let jumps = jump_edges(&finite.points, &rings, &opts);
-    let edges = target_edge_points(&finite.points, &jumps, &faces, 0.05);
-    Extracted {
-        points: finite.points,
-        labels,
-        faces,
-        edges,
-    }
 }
 
 #[test]
@@ -120,7 +69,27 @@ fn target_faces_are_found_with_precision_and_recall_one_and_planes_within_noise_
                 "view {v}: a found face is not on the target: {label:?}"
             );
             let true_face = label.face.expect("target face");
-            assert!(purity >= 0.98, "view {v}: face {true_face} purity {purity}");
+            assert!(
+                purity >= 0.95,
+                "view {v}: face {true_face} purity {purity}: {count:?}"
+            );
+            // the points from elsewhere are edge-ambiguous ones: within 3σ of a true box edge,
+            // where range noise along the ray can carry a return closer to the other plane
+            let box_edges = box_edges(pose, &TARGET_SIZE);
+            for &i in &face.indices {
+                if ex.labels[i as usize] != *label {
+                    let p = ex.points[i as usize];
+                    let d = box_edges
+                        .iter()
+                        .map(|(a, b)| segment_distance(&p, a, b))
+                        .fold(f64::INFINITY, f64::min);
+                    assert!(
+                        d < 3.0 * SIGMA,
+                        "view {v}: point {i} of face {true_face} is from {:?}, {d} m from any edge",
+                        ex.labels[i as usize]
+                    );
+                }
+            }
             assert_eq!(face.normal_axis, true_face / 2, "view {v}: face identity");
             assert!(
                 !matched.contains(&true_face),

@@ -20,7 +20,7 @@
 
 use nalgebra::Vector3;
 
-use super::plane::Plane;
+use super::plane::{Plane, fit_plane};
 use super::rectangle::Rectangle;
 use super::region_growing::PlaneSegment;
 
@@ -104,9 +104,10 @@ impl Default for TargetFaceOptions {
 pub struct TargetFace {
     /// Index of the segment in the list given to [`find_target_faces`].
     pub segment: usize,
-    /// The face's points (indices into the point list), ascending.
+    /// The face's points (indices into the point list), ascending: the segment's points less
+    /// those nearer to another found face's plane (shared-edge points).
     pub indices: Vec<u32>,
-    /// The face's plane in the lidar frame. Its normal points towards the sensor, which for a
+    /// The face's least-squares plane in the lidar frame. Its normal points towards the sensor, which for a
     /// convex target is the face's **outward** normal.
     pub plane: Plane,
     /// The face's enclosing rectangle in the lidar frame.
@@ -204,7 +205,40 @@ pub fn find_target_faces(
         })
         .collect();
     faces.sort_by_key(|f| f.segment);
+    separate_shared_edges(points, &mut faces);
     faces
+}
+
+/// Near an edge shared by two faces, region growing may let a few points of one face into the
+/// other (they lie within the growing distance of both planes). Each face keeps only the points
+/// that are nearer to its own plane than to every other face's plane, and is refitted.
+fn separate_shared_edges(points: &[Vector3<f64>], faces: &mut [TargetFace]) {
+    if faces.len() < 2 {
+        return;
+    }
+    let planes: Vec<Plane> = faces.iter().map(|f| f.plane).collect();
+    for (k, face) in faces.iter_mut().enumerate() {
+        let kept: Vec<u32> = face
+            .indices
+            .iter()
+            .copied()
+            .filter(|&i| {
+                let p = &points[i as usize];
+                let own = planes[k].signed_distance(p).abs();
+                planes
+                    .iter()
+                    .enumerate()
+                    .all(|(j, other)| j == k || other.signed_distance(p).abs() > own)
+            })
+            .collect();
+        if kept.len() == face.indices.len() {
+            continue;
+        }
+        if let Some(fit) = fit_plane(points, &kept) {
+            face.plane = fit.plane;
+            face.indices = kept;
+        }
+    }
 }
 
 /// Whether candidates `a` and `b` can be two faces of the same box.

@@ -10,6 +10,7 @@
 
 use nalgebra::Vector3;
 use rigcal::geometry::SE3;
+use rigcal::lidar::*;
 use rigcal::sources::pointcloud::PointCloud;
 use rigcal::testing::rng::SplitMix64;
 
@@ -66,9 +67,10 @@ impl ScanPattern {
         }
     }
 
-    /// A 64-ring pattern (HDL-64-like elevations −24.9° … +2°) over ±60° azimuth at 0.2°.
+    /// A 64-ring pattern (HDL-64-like elevations −24.9° … +2°) over ±40° azimuth (the part of
+    /// the sweep that holds the scene) at 0.2°.
     pub fn hdl64_front() -> Self {
-        Self::spinning(64, (-24.9, 2.0), (-60.0, 60.0), 0.2)
+        Self::spinning(64, (-24.9, 2.0), (-40.0, 40.0), 0.2)
     }
 }
 
@@ -238,4 +240,57 @@ pub fn segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) ->
     let ab = b - a;
     let s = (ab.dot(&(p - a)) / ab.norm_squared()).clamp(0.0, 1.0);
     (p - (a + s * ab)).norm()
+}
+
+/// Range noise of the synthetic scans, metres.
+pub const SIGMA: f64 = 0.015;
+
+/// Faces, edge points and per-point labels of one scan.
+pub struct Extracted {
+    pub points: Vec<Vector3<f64>>,
+    pub labels: Vec<Label>,
+    pub faces: Vec<TargetFace>,
+    pub edges: Vec<TargetEdgePoint>,
+}
+
+/// Casts a scan of the target at `pose` with range noise `sigma` and runs the lidar feature
+/// pipeline with default options.
+pub fn extract(pose: &SE3, sigma: f64, seed: u64) -> Extracted {
+    let (cloud, labels) = cast(
+        &scene_with_target(pose),
+        &ScanPattern::hdl64_front(),
+        sigma,
+        seed,
+    );
+    let finite = finite_points(&cloud);
+    assert_eq!(
+        finite.points.len(),
+        cloud.len(),
+        "the ray caster writes finite points only"
+    );
+    let (_, segments) = segment_planes(
+        &finite.points,
+        &NormalOptions::default(),
+        &RegionGrowingOptions::default(),
+    )
+    .expect("segmentation");
+    let shape = TargetShape::Box {
+        size_m: TARGET_SIZE,
+    };
+    let faces = find_target_faces(
+        &finite.points,
+        &segments,
+        &shape,
+        &TargetFaceOptions::default(),
+    );
+    let opts = RingEdgeOptions::default();
+    let rings = ring_indices(&finite.points, cloud.ring.as_deref(), &opts).expect("rings");
+    let jumps = jump_edges(&finite.points, &rings, &opts);
+    let edges = target_edge_points(&finite.points, &jumps, &faces, 0.05);
+    Extracted {
+        points: finite.points,
+        labels,
+        faces,
+        edges,
+    }
 }
