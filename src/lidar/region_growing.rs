@@ -10,7 +10,8 @@
 //! parallel surfaces (a target in front of a wall) apart and the angle test stops at the
 //! edges of a box, where the normals turn by 90°.
 //!
-//! Each finished region of at least [`RegionGrowingOptions::min_points`] points is cleaned by
+//! A second pass lets regions absorb adjacent points that the normal test turned away but that
+//! lie close to the region's plane (see `absorb_unlabelled`). Each finished region of at least [`RegionGrowingOptions::min_points`] points is cleaned by
 //! [`ransac_plane`] with the same distance threshold (points of a neighbouring surface near a
 //! shared edge are dropped) and refitted; smaller regions are discarded.
 
@@ -159,6 +160,8 @@ pub fn grow_planes(
         regions.push(members);
     }
 
+    absorb_unlabelled(points, normals, options, &mut label, &mut regions);
+
     let ransac = RansacOptions {
         distance_threshold_m: options.max_distance_m,
         seed: options.seed,
@@ -183,6 +186,54 @@ pub fn grow_planes(
             .then(a.indices[0].cmp(&b.indices[0]))
     });
     Ok(segments)
+}
+
+/// Second pass: points the normal test turned away (ill-conditioned normals on faces seen by
+/// few rings, per-laser range offsets on real scans, points next to holes) join an adjacent
+/// region of at least `min_points` points when they lie within `0.75 · max_distance_m` of its
+/// least-squares plane. Regions absorb in order, largest first (ties by region number); points
+/// of regions too small to keep are free to be absorbed.
+fn absorb_unlabelled(
+    points: &[Vector3<f64>],
+    normals: &Normals,
+    options: &RegionGrowingOptions,
+    label: &mut [u32],
+    regions: &mut [Vec<u32>],
+) {
+    let min = options.min_points.max(3);
+    for r in regions.iter_mut() {
+        if r.len() < min {
+            for &i in r.iter() {
+                label[i as usize] = UNLABELLED;
+            }
+            r.clear();
+        }
+    }
+    let mut order: Vec<usize> = (0..regions.len())
+        .filter(|&r| !regions[r].is_empty())
+        .collect();
+    order.sort_by(|&a, &b| regions[b].len().cmp(&regions[a].len()).then(a.cmp(&b)));
+    let tol = 0.75 * options.max_distance_m;
+    let mut queue = VecDeque::new();
+    for r in order {
+        let mut sorted = regions[r].clone();
+        sorted.sort_unstable();
+        let Some(fit) = super::plane::fit_plane(points, &sorted) else {
+            continue;
+        };
+        queue.clear();
+        queue.extend(regions[r].iter().copied());
+        while let Some(i) = queue.pop_front() {
+            for &j in normals.neighbours_of(i as usize) {
+                let ju = j as usize;
+                if label[ju] == UNLABELLED && fit.plane.signed_distance(&points[ju]).abs() <= tol {
+                    label[ju] = r as u32;
+                    regions[r].push(j);
+                    queue.push_back(j);
+                }
+            }
+        }
+    }
 }
 
 /// Normals then region growing, with default normal options except the given ones: the
