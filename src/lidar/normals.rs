@@ -24,8 +24,9 @@ use super::plane::fit_from_moments;
 /// Options of [`estimate_normals`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct NormalOptions {
-    /// Neighbours per point, including the point itself. Default 20: with 1–2 cm range noise
-    /// fewer neighbours give normals noisier than the 20° growing threshold.
+    /// Neighbours per point, including the point itself; at least 3, at most 256 (larger
+    /// values are clamped). Default 20: with 1–2 cm range noise fewer neighbours give normals
+    /// noisier than region growing's 25° threshold.
     pub neighbours: usize,
     /// Neighbours farther than this are ignored, metres. Default 0.5.
     pub max_distance_m: f64,
@@ -99,10 +100,14 @@ pub fn estimate_normals(
             expected: "a positive distance in metres",
         });
     }
-    if points.len() > u32::MAX as usize - 1 {
+    // the flattened neighbour lists are indexed by u32 offsets
+    if points.len().saturating_mul(k.get() - 1) >= u32::MAX as usize {
         return Err(LidarError::Index {
             points: points.len(),
-            reason: "more than u32::MAX points".into(),
+            reason: format!(
+                "{} neighbours in all exceed the u32 index range; split the cloud",
+                points.len().saturating_mul(k.get() - 1)
+            ),
         });
     }
     if points.is_empty() {
