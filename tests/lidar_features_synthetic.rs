@@ -169,3 +169,33 @@ fn edge_points_lie_on_the_true_box_edges() {
         );
     }
 }
+
+#[test]
+fn segmentation_is_bit_identical_with_one_or_two_threads() {
+    let (cloud, _) = cast(
+        &scene_with_target(&target_poses()[1]),
+        &ScanPattern::hdl64_front(),
+        SIGMA,
+        7,
+    );
+    let points = finite_points(&cloud).points;
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a thread pool");
+        pool.install(|| {
+            segment_planes(
+                &points,
+                &NormalOptions::default(),
+                &RegionGrowingOptions::default(),
+            )
+            .expect("segmentation")
+        })
+    };
+    let (n1, s1) = run(1);
+    let (n2, s2) = run(2);
+    assert!(n1 == n2, "normals differ between thread counts");
+    assert!(s1 == s2, "segments differ between thread counts");
+    assert!(s1.len() > 5);
+}

@@ -252,6 +252,26 @@ pub fn segment_planes(
 mod tests {
     use super::*;
 
+    #[test]
+    fn empty_and_degenerate_inputs_give_no_segments() {
+        let (normals, segments) =
+            segment_planes(&[], &NormalOptions::default(), &Default::default()).unwrap();
+        assert!(normals.is_empty() && segments.is_empty());
+        // collinear points: no normals, no planes, no panic
+        let line: Vec<Vector3<f64>> = (0..100)
+            .map(|k| Vector3::new(k as f64 * 0.01, 1.0, 0.0))
+            .collect();
+        let (normals, segments) =
+            segment_planes(&line, &NormalOptions::default(), &Default::default()).unwrap();
+        assert!(normals.normal.iter().all(|n| n.is_none()));
+        assert!(segments.is_empty());
+        let other = estimate_normals(&line[..10], &NormalOptions::default()).unwrap();
+        assert!(matches!(
+            grow_planes(&line, &other, &Default::default()),
+            Err(LidarError::FieldLength { .. })
+        ));
+    }
+
     /// Two perpendicular walls meeting at an edge, and a parallel plane 0.2 m in front of one.
     #[test]
     fn perpendicular_and_parallel_planes_are_separated() {

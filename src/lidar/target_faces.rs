@@ -65,6 +65,56 @@ impl TargetShape {
         }
     }
 
+    /// Side lengths along the target frame's x, y, z, metres (a board has thickness 0).
+    pub fn size_m(&self) -> [f64; 3] {
+        match *self {
+            TargetShape::Box { size_m } => size_m,
+            TargetShape::Board { width_m, height_m } => [width_m, height_m, 0.0],
+        }
+    }
+
+    /// The target-frame plane of the face with normal along `axis` that faces `viewpoint`
+    /// (a point in the target frame, e.g. the camera centre `T_cam_target⁻¹ · 0`): outward
+    /// normal `±e_axis`, offset `−size[axis]/2`. This pairs a lidar [`TargetFace`] with the
+    /// model face when camera and lidar see the same side of the target. `None` for an axis
+    /// the shape has no face on (a board has only `axis = 2`).
+    pub fn face_plane(&self, axis: usize, viewpoint: &Vector3<f64>) -> Option<Plane> {
+        if !self.axes().contains(&axis) {
+            return None;
+        }
+        let sign = if viewpoint[axis] >= 0.0 { 1.0 } else { -1.0 };
+        Some(Plane {
+            normal: Vector3::ith(axis, sign),
+            d: -0.5 * self.size_m()[axis],
+        })
+    }
+
+    /// The target's boundary edges in its frame as `(start, end)`: the 12 edges of a box, the 4
+    /// sides of a board.
+    pub fn edges(&self) -> Vec<(Vector3<f64>, Vector3<f64>)> {
+        let size = self.size_m();
+        let mut edges = vec![];
+        for along in 0..3 {
+            let (a, b) = ((along + 1) % 3, (along + 2) % 3);
+            let corners: &[(f64, f64)] = match self {
+                TargetShape::Box { .. } => &[(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)],
+                // a board's sides run along x (at ±y) and y (at ±x), all at z = 0
+                TargetShape::Board { .. } if along == 2 => &[],
+                TargetShape::Board { .. } => &[(-1.0, 0.0), (1.0, 0.0)],
+            };
+            for &(sa, sb) in corners {
+                let mut p = Vector3::zeros();
+                p[a] = sa * 0.5 * size[a];
+                p[b] = sb * 0.5 * size[b];
+                let mut q = p;
+                p[along] = -0.5 * size[along];
+                q[along] = 0.5 * size[along];
+                edges.push((p, q));
+            }
+        }
+        edges
+    }
+
     fn axes(&self) -> std::ops::Range<usize> {
         match self {
             TargetShape::Box { .. } => 0..3,
@@ -333,6 +383,30 @@ mod tests {
         let indices: Vec<u32> = (start..pts.len() as u32).collect();
         let fit = fit_plane(pts, &indices).unwrap();
         PlaneSegment { indices, fit }
+    }
+
+    #[test]
+    fn model_faces_and_edges_of_box_and_board() {
+        let b = TargetShape::Box {
+            size_m: [0.6, 0.4, 0.3],
+        };
+        let p = b.face_plane(1, &Vector3::new(0.0, -2.0, 0.5)).unwrap();
+        assert_eq!(p.normal, -Vector3::y());
+        assert!(p.signed_distance(&Vector3::new(0.1, -0.2, 0.1)).abs() < 1e-15);
+        let edges = b.edges();
+        assert_eq!(edges.len(), 12);
+        let total: f64 = edges.iter().map(|(s, e)| (e - s).norm()).sum();
+        assert!((total - 4.0 * 1.3).abs() < 1e-12);
+        let board = TargetShape::Board {
+            width_m: 0.8,
+            height_m: 0.5,
+        };
+        assert!(board.face_plane(0, &Vector3::x()).is_none());
+        let edges = board.edges();
+        assert_eq!(edges.len(), 4);
+        let total: f64 = edges.iter().map(|(s, e)| (e - s).norm()).sum();
+        assert!((total - 2.6).abs() < 1e-12);
+        assert!(edges.iter().all(|(s, e)| s.z == 0.0 && e.z == 0.0));
     }
 
     #[test]
