@@ -80,7 +80,7 @@ impl Normals {
 }
 
 /// Estimates a normal per point (see the module documentation). `points` must be finite
-/// (use [`finite_points`](super::finite_points)).
+/// (use [`finite_points()`](super::finite_points())).
 pub fn estimate_normals(
     points: &[Vector3<f64>],
     options: &NormalOptions,
