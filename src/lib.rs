@@ -21,6 +21,7 @@ pub mod geometry;
 pub mod graph;
 pub mod init;
 pub mod lidar;
+pub mod report;
 pub mod sim;
 pub mod solve;
 pub mod sources;

@@ -1,10 +1,12 @@
-//! Factors: one residual kind per file, each with its measurement struct, the residual formula,
+//! Factors: one residual type per file, each with its measurement, its residual formula, its
 //! analytic Jacobians and a finite-difference test.
 
 pub mod lidar_target_chain;
+pub mod line_reprojection;
 pub mod point_to_line;
 pub mod point_to_plane;
 
 pub use lidar_target_chain::LidarToTarget;
+pub use line_reprojection::{LineFactorError, LineReprojectionFactor};
 pub use point_to_line::PointToLineFactor;
 pub use point_to_plane::PointToPlaneFactor;
