@@ -66,6 +66,15 @@ impl EventChunk {
         self.polarity.push(polarity);
     }
 
+    /// Appends all events and triggers of `other`.
+    pub fn append(&mut self, other: &EventChunk) {
+        self.x.extend_from_slice(&other.x);
+        self.y.extend_from_slice(&other.y);
+        self.t_ns.extend_from_slice(&other.t_ns);
+        self.polarity.extend_from_slice(&other.polarity);
+        self.triggers.extend_from_slice(&other.triggers);
+    }
+
     /// Removes all events and triggers, keeping the allocations.
     pub fn clear(&mut self) {
         self.x.clear();
@@ -157,12 +166,23 @@ pub trait EventStream: Send {
     }
 
     /// Positions the stream so that the next chunk starts at the first event (in file order)
-    /// with `t_ns ≥ t`. Triggers before that event are dropped as well.
+    /// with `t_ns ≥ t`. Triggers earlier than `t` are dropped as well.
     ///
     /// Readers keep an index of decoder states taken at block boundaries while they read, so a
     /// seek to a time already passed costs one block of decoding; a seek beyond the indexed
     /// part decodes forward from the last indexed block (it never restarts from the file start).
     fn seek(&mut self, t_ns: i64) -> Result<(), SourceError>;
+}
+
+/// Reads the rest of `stream` into one chunk (memory grows with the recording: for long
+/// recordings iterate with [`EventStream::read_chunk`] instead).
+pub fn read_all(stream: &mut dyn EventStream) -> Result<EventChunk, SourceError> {
+    let mut all = EventChunk::default();
+    let mut chunk = EventChunk::default();
+    while stream.read_chunk(&mut chunk)? {
+        all.append(&chunk);
+    }
+    Ok(all)
 }
 
 /// Opens an event recording, choosing the reader from the file's first bytes (and, for `%`
@@ -174,6 +194,19 @@ pub trait EventStream: Send {
 /// | `%` header with `evt`, `format`, `geometry` or `plugin_name` keys, or `.raw` | `.raw`, EVT 3.0 or 2.0 by header |
 /// | `%` header otherwise, or `.dat` | DAT |
 /// | a `t x y p` line of numbers | Event Camera Dataset text |
+///
+/// ```no_run
+/// use rigcal::sources::{EventChunk, open_event_file};
+///
+/// let mut stream = open_event_file("recording.raw")?;
+/// println!("{} {:?}", stream.format(), stream.resolution());
+/// stream.seek(2_000_000_000)?; // the first event at or after t = 2 s
+/// let mut chunk = EventChunk::default();
+/// while stream.read_chunk(&mut chunk)? {
+///     // chunk.x, chunk.y, chunk.t_ns, chunk.polarity: at most MAX_CHUNK_EVENTS events
+/// }
+/// # Ok::<(), rigcal::sources::SourceError>(())
+/// ```
 pub fn open_event_file(
     path: impl AsRef<std::path::Path>,
 ) -> Result<Box<dyn EventStream>, SourceError> {
