@@ -3,7 +3,13 @@
 
 #![warn(missing_docs)]
 
+pub mod lidar_target_chain;
 pub mod line_reprojection;
-
-pub use line_reprojection::{LineFactorError, LineReprojectionFactor};
 pub mod mutual_information;
+pub mod point_to_line;
+pub mod point_to_plane;
+
+pub use lidar_target_chain::LidarToTarget;
+pub use line_reprojection::{LineFactorError, LineReprojectionFactor};
+pub use point_to_line::PointToLineFactor;
+pub use point_to_plane::PointToPlaneFactor;
