@@ -1,2 +1,40 @@
 //! Event-stream feature extraction: windows, spatio-temporal plane segmentation, line detection
 //! and tracking (LECalib steps A–D). Knows events, not lidar.
+//!
+//! The path of one window, each step one file:
+//!
+//! ```text
+//! EventChunk ─► window ─► hot_pixels ─► cloud (x, y, c_z·t) ─► normals (k-NN, PCA) + denoise
+//!            ─► segmentation (region growing, normal merging) ─► plane_frame (2-D layout)
+//!            ─► backprojection (line at window start and end, endpoints, covariance)
+//!            ─► tracking (identities across windows)
+//! ```
+//!
+//! [`extract::detect_lines`] runs one window, [`extract::detect_lines_in_windows`] runs many in
+//! parallel with a deterministic output order. [`line_detector`] is the 2-D segment detector
+//! for grayscale images (frame cameras, accumulated-event images).
+
+pub mod backprojection;
+pub mod cloud;
+pub mod denoise;
+pub mod detected_line;
+pub mod error;
+pub mod extract;
+pub mod hot_pixels;
+pub mod line_detector;
+pub mod line_merging;
+pub mod normals;
+pub mod overlay;
+pub mod params;
+pub mod plane_frame;
+pub mod raster;
+pub mod segmentation;
+pub mod tracking;
+pub mod window;
+
+pub use detected_line::{DetectedLine, ImageLine, SupportEvent, WindowLines, WindowOutcome};
+pub use error::LineError;
+pub use extract::{detect_lines, detect_lines_in_windows};
+
+pub use params::LineParams;
+pub use window::Windowing;

@@ -1,0 +1,226 @@
+//! Steps A–D for one window, and for many windows in parallel.
+//!
+//! Windows are independent, so [`detect_lines_in_windows`] runs them on rayon's pool and
+//! collects them in window order: the output does not depend on the thread count. Inside a
+//! window only the k-NN/normal stage is parallel (per-point, so also order-independent).
+
+use rayon::prelude::*;
+
+use crate::events::backprojection::fit_line;
+use crate::events::cloud::SpacetimeCloud;
+use crate::events::detected_line::{DetectedLine, SupportEvent, WindowLines, WindowOutcome};
+use crate::events::hot_pixels::PixelCounts;
+use crate::events::line_merging::{Candidate, merge_fragments};
+use crate::events::normals::local_planes;
+use crate::events::plane_frame::split_at_gaps;
+use crate::events::segmentation::segment_planes;
+use crate::events::window::{Window, check_chunk, split_windows};
+use crate::events::{LineError, LineParams, Windowing};
+use crate::sources::EventChunk;
+
+/// Detects the lines of the events `chunk[window.range]`.
+///
+/// Errors only on unusable input (out-of-order timestamps, events outside the sensor, invalid
+/// parameters); a window without lines is an `Ok` with an empty list and the reason in
+/// [`WindowLines::outcome`].
+pub fn detect_lines(
+    chunk: &EventChunk,
+    window: &Window,
+    window_index: usize,
+    params: &LineParams,
+) -> Result<WindowLines, LineError> {
+    params.validate()?;
+    let r = window.range.clone();
+    if r.end > chunk.len() || r.start > r.end {
+        return Err(LineError::InvalidParameter {
+            name: "window range",
+            what: format!("{r:?} for a chunk of {} events", chunk.len()),
+        });
+    }
+    let (xs, ys, ts) = (
+        &chunk.x[r.clone()],
+        &chunk.y[r.clone()],
+        &chunk.t_ns[r.clone()],
+    );
+    if let Some(i) = ts.windows(2).position(|w| w[1] < w[0]) {
+        return Err(LineError::TimestampsOutOfOrder {
+            index: r.start + i + 1,
+            t_ns: ts[i + 1],
+            prev_ns: ts[i],
+        });
+    }
+    for (i, (&x, &y)) in xs.iter().zip(ys).enumerate() {
+        if x as u32 >= params.width || y as u32 >= params.height {
+            return Err(LineError::EventOutOfBounds {
+                index: r.start + i,
+                x,
+                y,
+                width: params.width,
+                height: params.height,
+            });
+        }
+    }
+    let mut out = WindowLines {
+        window: window_index,
+        t_start_ns: window.t_start_ns,
+        t_end_ns: window.t_end_ns,
+        events_in: xs.len(),
+        hot_pixel_events: 0,
+        noise_events: 0,
+        outcome: WindowOutcome::NoLines,
+        lines: Vec::new(),
+    };
+
+    // A: hot pixels, cloud.
+    let counts = PixelCounts::new(params.width, params.height, xs, ys);
+    let hot = counts.hot_threshold(params.hot_pixel_factor, params.hot_pixel_min_events);
+    let keep: Vec<usize> = (0..xs.len())
+        .filter(|&i| counts.count(xs[i], ys[i]) <= hot)
+        .collect();
+    out.hot_pixel_events = xs.len() - keep.len();
+    let distinct = {
+        let mut px: Vec<u32> = keep
+            .iter()
+            .map(|&i| ys[i] as u32 * params.width + xs[i] as u32)
+            .collect();
+        px.sort_unstable();
+        px.dedup();
+        px.len()
+    };
+    if keep.len() < params.min_window_events {
+        out.outcome = WindowOutcome::TooFewEvents {
+            found: keep.len(),
+            needed: params.min_window_events,
+        };
+        return Ok(out);
+    }
+    if distinct < 3 {
+        out.outcome = WindowOutcome::DegenerateSupport {
+            distinct_pixels: distinct,
+        };
+        return Ok(out);
+    }
+    let t_ref = window.t_start_ns + (window.t_end_ns - window.t_start_ns) / 2;
+    let cloud = SpacetimeCloud::new(
+        xs,
+        ys,
+        ts,
+        keep.iter().copied(),
+        t_ref,
+        params.time_scale_px_per_s,
+    );
+
+    // B: normals, segmentation.
+    let Some(lp) = local_planes(&cloud.points, params.k_neighbours, params.denoise.as_ref()) else {
+        out.outcome = WindowOutcome::DegenerateSupport {
+            distinct_pixels: distinct,
+        };
+        return Ok(out);
+    };
+    out.noise_events = lp.noise.iter().filter(|&&n| n).count();
+    let regions = segment_planes(&cloud.points, &lp, params, params.min_support);
+
+    // C + D: plane frame, split collinear pieces, back-project; then merge fragments.
+    let mut cands: Vec<Candidate> = Vec::new();
+    for region in &regions {
+        let pts: Vec<[f64; 3]> = region
+            .members
+            .iter()
+            .map(|&m| {
+                let p = cloud.points[m as usize];
+                [p[0] as f64, p[1] as f64, p[2] as f64]
+            })
+            .collect();
+        let evs: Vec<usize> = region
+            .members
+            .iter()
+            .map(|&m| r.start + cloud.event_index[m as usize] as usize)
+            .collect();
+        let Some(fit) = fit_line(&pts, t_ref, window.t_start_ns, window.t_end_ns, params) else {
+            continue;
+        };
+        let whole = Candidate::from_fit(&pts, &evs, fit);
+        let dir = whole.fit.start.direction();
+        let along: Vec<f64> = whole
+            .points
+            .iter()
+            .map(|p| dir[0] * p[0] + dir[1] * p[1])
+            .collect();
+        let groups = split_at_gaps(&along, params.max_gap_px);
+        if groups.len() == 1 {
+            cands.push(whole);
+            continue;
+        }
+        for group in groups {
+            if group.len() < params.min_support {
+                continue;
+            }
+            let gp: Vec<[f64; 3]> = group.iter().map(|&i| whole.points[i]).collect();
+            let ge: Vec<usize> = group.iter().map(|&i| whole.events[i]).collect();
+            if let Some(f) = fit_line(&gp, t_ref, window.t_start_ns, window.t_end_ns, params) {
+                cands.push(Candidate::from_fit(&gp, &ge, f));
+            }
+        }
+    }
+    let cands = merge_fragments(cands, t_ref, window.t_start_ns, window.t_end_ns, params);
+    let mut lines: Vec<DetectedLine> = Vec::new();
+    for c in cands {
+        let f = &c.fit;
+        let length = f.start.length().max(f.end.length());
+        if f.plane.rms > params.max_rms_px || length < params.min_length_px {
+            continue;
+        }
+        let support = c
+            .events
+            .iter()
+            .map(|&e| SupportEvent {
+                x: chunk.x[e],
+                y: chunk.y[e],
+                t_ns: chunk.t_ns[e],
+            })
+            .collect();
+        lines.push(DetectedLine {
+            index: 0,
+            track_id: None,
+            t_start_ns: window.t_start_ns,
+            t_end_ns: window.t_end_ns,
+            start: f.start,
+            end: f.end,
+            plane: f.plane,
+            support,
+        });
+    }
+    lines.sort_by(|a, b| {
+        b.start
+            .length()
+            .total_cmp(&a.start.length())
+            .then(a.start.coeffs[2].total_cmp(&b.start.coeffs[2]))
+    });
+    for (i, l) in lines.iter_mut().enumerate() {
+        l.index = i;
+    }
+    out.outcome = if lines.is_empty() {
+        WindowOutcome::NoLines
+    } else {
+        WindowOutcome::Lines
+    };
+    out.lines = lines;
+    Ok(out)
+}
+
+/// Cuts `chunk` into windows and detects the lines of each, windows in parallel, output in
+/// window order (deterministic whatever the thread count).
+pub fn detect_lines_in_windows(
+    chunk: &EventChunk,
+    windowing: Windowing,
+    params: &LineParams,
+) -> Result<Vec<WindowLines>, LineError> {
+    params.validate()?;
+    check_chunk(chunk)?;
+    let windows = split_windows(chunk, windowing)?;
+    windows
+        .par_iter()
+        .enumerate()
+        .map(|(i, w)| detect_lines(chunk, w, i, params))
+        .collect()
+}
