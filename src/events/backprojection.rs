@@ -7,15 +7,15 @@
 //! error (σ ≈ 0.29 px) averages out over hundreds of events.
 //!
 //! # Covariance
-//! With in-plane coordinates `(u_i, w_i)` of the inliers (see [`PlaneFrame`]) and residual
-//! variance `σ̂² = Σ r_i² / (N − 3)`, the plane's covariance in the perturbation
-//! `(α, β, δ)` — normal `n + α e_u + β e_w`, offset `δ` along `n` — is `σ̂² (JᵀJ)⁻¹` with rows
-//! `J_i = [u_i, w_i, 1]`. It is propagated (central differences) to the line's `[θ, s]`
-//! (normal angle, offset at the segment midpoint) at the start and the end time.
+//! The moving line `x·cos θ + y·sin θ + c₀ + c₁·z = 0` is fitted by least squares of the
+//! spatial residual; with residual variance `σ̂² = Σ r_i² / (N − 3)` the covariance of
+//! `(θ, c₀, c₁)` is `σ̂² (JᵀJ)⁻¹`, rows `J_i = [s_i, 1, z_i]` (`s_i` the event's coordinate
+//! along the line). It is propagated to the line's `[θ, s]` (normal angle, offset at the
+//! segment midpoint) at the start and the end time. Events are treated as independent; the
+//! pixel quantisation makes them slightly correlated, so read σ as a lower bound.
 
 use crate::events::detected_line::{DetectedLine, ImageLine, SpacetimePlane};
 use crate::events::params::LineParams;
-use crate::events::plane_frame::PlaneFrame;
 
 /// A plane fitted to support points and its lines at the window's start and end.
 #[derive(Clone, Debug)]
@@ -30,9 +30,95 @@ pub struct LineFit {
     pub inliers: Vec<bool>,
 }
 
-/// Fits the plane of `points` (`[x, y, c_z·(t − t_ref)]`) and cuts it at `t_start_ns` and
-/// `t_end_ns`. `None` when the fit is degenerate, the plane holds no image line, or fewer than
-/// `params.min_support` inliers remain.
+/// The moving line `a·x + b·y + c₀ + c₁·z = 0` (`a² + b² = 1`, `z = c_z·(t − t_ref)`).
+#[derive(Clone, Copy, Debug)]
+struct MovingLine {
+    a: f64,
+    b: f64,
+    c0: f64,
+    c1: f64,
+}
+
+impl MovingLine {
+    fn residual(&self, q: &[f64; 3]) -> f64 {
+        self.a * q[0] + self.b * q[1] + self.c0 + self.c1 * q[2]
+    }
+}
+
+/// Least squares of the spatial residual over the masked points, in closed form: regress `x`
+/// and `y` on `[1, z]`, then `(a, b)` is the smallest eigenvector of the 2×2 scatter of the
+/// regression residuals. `None` when the points are not spread along a line (the two
+/// eigenvalues within a factor 4) or too few.
+fn fit_moving_line(points: &[[f64; 3]], mask: &[bool]) -> Option<MovingLine> {
+    let sel = || points.iter().zip(mask).filter(|(_, m)| **m).map(|(p, _)| p);
+    let n = sel().count() as f64;
+    if n < 4.0 {
+        return None;
+    }
+    let mut mean = [0.0; 3];
+    for p in sel() {
+        for k in 0..3 {
+            mean[k] += p[k] / n;
+        }
+    }
+    let (mut sxz, mut syz, mut szz) = (0.0, 0.0, 0.0);
+    for p in sel() {
+        let dz = p[2] - mean[2];
+        sxz += (p[0] - mean[0]) * dz;
+        syz += (p[1] - mean[1]) * dz;
+        szz += dz * dz;
+    }
+    let (bx, by) = if szz > 1e-12 * n {
+        (sxz / szz, syz / szz)
+    } else {
+        (0.0, 0.0)
+    };
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for p in sel() {
+        let dz = p[2] - mean[2];
+        let rx = p[0] - mean[0] - bx * dz;
+        let ry = p[1] - mean[1] - by * dz;
+        sxx += rx * rx;
+        sxy += rx * ry;
+        syy += ry * ry;
+    }
+    let half_tr = (sxx + syy) / 2.0;
+    let disc = (((sxx - syy) / 2.0).powi(2) + sxy * sxy).sqrt();
+    let (l_min, l_max) = (half_tr - disc, half_tr + disc);
+    if l_max <= 0.0 || l_min * 4.0 > l_max {
+        return None;
+    }
+    let v1 = [sxy, l_min - sxx];
+    let v2 = [l_min - syy, sxy];
+    let v = if v1[0].hypot(v1[1]) >= v2[0].hypot(v2[1]) {
+        v1
+    } else {
+        v2
+    };
+    let nv = v[0].hypot(v[1]);
+    if nv <= 0.0 || nv.is_nan() {
+        return None;
+    }
+    let (mut a, mut b) = (v[0] / nv, v[1] / nv);
+    // Canonical sign: a > 0, or a == 0 and b > 0.
+    if a < 0.0 || (a == 0.0 && b < 0.0) {
+        a = -a;
+        b = -b;
+    }
+    let c1 = -(a * bx + b * by);
+    let c0 = -(a * mean[0] + b * mean[1]) - c1 * mean[2];
+    Some(MovingLine { a, b, c0, c1 })
+}
+
+/// Fits the moving line of `points` (`[x, y, c_z·(t − t_ref)]`) and cuts it at `t_start_ns` and
+/// `t_end_ns`. `None` when the fit is degenerate or fewer than `params.min_support` inliers
+/// remain.
+///
+/// The residual is the *spatial* distance `a·x + b·y + c₀ + c₁·z` of each event to the line at
+/// the event's own time: the noise of an event is in its pixel (quantisation, jitter), not in
+/// its microsecond timestamp, so this is the maximum-likelihood fit and — unlike a total least
+/// squares plane in the cloud — does not depend on `c_z`. Outliers beyond
+/// `inlier_sigmas · max(σ̂, 0.3 px)` (σ̂ = 1.4826·MAD) are rejected over up to 4 rounds.
 pub fn fit_line(
     points: &[[f64; 3]],
     t_ref_ns: i64,
@@ -40,7 +126,27 @@ pub fn fit_line(
     t_end_ns: i64,
     params: &LineParams,
 ) -> Option<LineFit> {
-    let (frame, inliers) = PlaneFrame::fit_robust(points, params.inlier_sigmas, 0.35, 4)?;
+    let mut inliers = vec![true; points.len()];
+    let mut ml = fit_moving_line(points, &inliers)?;
+    let mut dist: Vec<f64> = Vec::with_capacity(points.len());
+    for _ in 0..4 {
+        dist.clear();
+        dist.extend(points.iter().map(|q| ml.residual(q).abs()));
+        let mut sorted = dist.clone();
+        let mid = sorted.len() / 2;
+        sorted.select_nth_unstable_by(mid, f64::total_cmp);
+        let limit = params.inlier_sigmas * (1.4826 * sorted[mid]).max(0.3);
+        let mut changed = false;
+        for (m, &d) in inliers.iter_mut().zip(&dist) {
+            let keep = d <= limit;
+            changed |= keep != *m;
+            *m = keep;
+        }
+        if !changed {
+            break;
+        }
+        ml = fit_moving_line(points, &inliers)?;
+    }
     let pts: Vec<[f64; 3]> = points
         .iter()
         .zip(&inliers)
@@ -50,32 +156,22 @@ pub fn fit_line(
     if pts.len() < params.min_support.max(4) {
         return None;
     }
-    // Canonical sign: the image normal (a, b) has a > 0, or a == 0 and b > 0.
-    let mut frame = frame;
-    if frame.normal[0] < 0.0 || (frame.normal[0] == 0.0 && frame.normal[1] < 0.0) {
-        frame = PlaneFrame::new(
-            [-frame.normal[0], -frame.normal[1], -frame.normal[2]],
-            frame.origin,
-        )?;
-    }
-    let n = frame.normal;
-    let c = frame.origin;
-    let sum_r2: f64 = pts.iter().map(|&q| frame.distance(q).powi(2)).sum();
-    let dof = (pts.len() - 3) as f64;
-    let sigma2 = (sum_r2 / dof).max(1e-12);
+    let sum_r2: f64 = pts.iter().map(|q| ml.residual(q).powi(2)).sum();
+    let sigma2 = (sum_r2 / (pts.len() - 3) as f64).max(1e-12);
+    let norm = (1.0 + ml.c1 * ml.c1).sqrt();
     let plane = SpacetimePlane {
-        normal: n,
-        offset: -(n[0] * c[0] + n[1] * c[1] + n[2] * c[2]),
+        normal: [ml.a / norm, ml.b / norm, ml.c1 / norm],
+        offset: ml.c0 / norm,
         t_ref_ns,
         time_scale_px_per_s: params.time_scale_px_per_s,
         rms: (sum_r2 / pts.len() as f64).sqrt(),
     };
 
-    // Plane covariance in (α, β, δ).
+    // Covariance of (θ, c₀, c₁): rows J_i = [∂r/∂θ, 1, z_i] with ∂r/∂θ = −a·y… = along_i.
+    let along = |q: &[f64; 3]| -ml.b * q[0] + ml.a * q[1];
     let mut jtj = nalgebra::Matrix3::<f64>::zeros();
-    for &q in &pts {
-        let [u, w] = frame.project(q);
-        let j = nalgebra::Vector3::new(u, w, 1.0);
+    for q in &pts {
+        let j = nalgebra::Vector3::new(along(q), 1.0, q[2]);
         jtj += j * j.transpose();
     }
     let cov3 = jtj.try_inverse()? * sigma2;
@@ -85,9 +181,6 @@ pub fn fit_line(
     let mid = zs.len() / 2;
     zs.select_nth_unstable_by(mid, f64::total_cmp);
     let z_mid = zs[mid];
-    let dir = [-n[1], n[0]];
-    let s = n[0].hypot(n[1]);
-    let along = |q: &[f64; 3]| (dir[0] * q[0] + dir[1] * q[1]) / s;
     let extent = |early: bool| -> Option<[f64; 2]> {
         let mut v: Vec<f64> = pts
             .iter()
@@ -101,8 +194,8 @@ pub fn fit_line(
         let trim = v.len() / 200;
         Some([v[trim], v[v.len() - 1 - trim]])
     };
-    let start = image_line(&plane, &frame, &cov3, t_start_ns, extent(true)?)?;
-    let end = image_line(&plane, &frame, &cov3, t_end_ns, extent(false)?)?;
+    let start = image_line(&plane, &cov3, t_start_ns, extent(true)?)?;
+    let end = image_line(&plane, &cov3, t_end_ns, extent(false)?)?;
     Some(LineFit {
         plane,
         start,
@@ -111,19 +204,11 @@ pub fn fit_line(
     })
 }
 
-/// Line coefficients of the plane `(normal, point)` at cloud height `z`, normalised.
-fn line_coeffs(normal: [f64; 3], point: [f64; 3], z: f64) -> Option<[f64; 3]> {
-    let d = -(normal[0] * point[0] + normal[1] * point[1] + normal[2] * point[2]);
-    let s = normal[0].hypot(normal[1]);
-    if s < 1e-9 {
-        return None;
-    }
-    Some([normal[0] / s, normal[1] / s, (normal[2] * z + d) / s])
-}
-
+/// The plane's line at `t_ns` with endpoints at `extent` (along `(−b, a)`) and the covariance
+/// of `[θ, s]` propagated from `cov3` of `(θ, c₀, c₁)`: `∂θ/∂(θ, c₀, c₁) = [1, 0, 0]`,
+/// `∂s/∂(θ, c₀, c₁) = [along(m), 1, z]` for the segment midpoint `m`.
 fn image_line(
     plane: &SpacetimePlane,
-    frame: &PlaneFrame,
     cov3: &nalgebra::Matrix3<f64>,
     t_ns: i64,
     extent: [f64; 2],
@@ -139,36 +224,8 @@ fn image_line(
         (endpoints[0][1] + endpoints[1][1]) / 2.0,
     ];
     let z = plane.time_scale_px_per_s * (t_ns - plane.t_ref_ns) as f64 * 1e-9;
-    let theta0 = b.atan2(a);
-    // [θ, s] of the perturbed plane.
-    let eval = |x: [f64; 3]| -> Option<[f64; 2]> {
-        let nn = [
-            frame.normal[0] + x[0] * frame.e_u[0] + x[1] * frame.e_w[0],
-            frame.normal[1] + x[0] * frame.e_u[1] + x[1] * frame.e_w[1],
-            frame.normal[2] + x[0] * frame.e_u[2] + x[1] * frame.e_w[2],
-        ];
-        let o = [
-            frame.origin[0] + x[2] * frame.normal[0],
-            frame.origin[1] + x[2] * frame.normal[1],
-            frame.origin[2] + x[2] * frame.normal[2],
-        ];
-        let l = line_coeffs(nn, o, z)?;
-        let mut dt = l[1].atan2(l[0]) - theta0;
-        dt = (dt + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
-            - std::f64::consts::PI;
-        Some([dt, l[0] * m[0] + l[1] * m[1] + l[2]])
-    };
-    let h = 1e-6;
-    let mut jac = nalgebra::Matrix2x3::<f64>::zeros();
-    for k in 0..3 {
-        let mut xp = [0.0; 3];
-        let mut xm = [0.0; 3];
-        xp[k] = h;
-        xm[k] = -h;
-        let (fp, fm) = (eval(xp)?, eval(xm)?);
-        jac[(0, k)] = (fp[0] - fm[0]) / (2.0 * h);
-        jac[(1, k)] = (fp[1] - fm[1]) / (2.0 * h);
-    }
+    let s_m = dir[0] * m[0] + dir[1] * m[1];
+    let jac = nalgebra::Matrix2x3::new(1.0, 0.0, 0.0, s_m, 1.0, z);
     let cov2 = jac * cov3 * jac.transpose();
     Some(ImageLine {
         coeffs,
@@ -242,7 +299,11 @@ mod tests {
             assert!(off.abs() < 0.1, "offset {off}");
             assert!((l.coeffs[0] * w[1] - l.coeffs[1] * w[0]).abs() < 1e-3);
             // The error is within 4 σ of the reported covariance.
-            assert!(off.abs() < 4.0 * l.covariance[1][1].sqrt() + 1e-3);
+            assert!(
+                off.abs() < 4.0 * l.covariance[1][1].sqrt() + 1e-3,
+                "offset {off} vs σ {}",
+                l.covariance[1][1].sqrt()
+            );
             assert!(l.covariance[0][0] > 0.0 && l.covariance[1][1] > 0.0);
             assert!((l.length() - 79.0).abs() < 2.0, "length {}", l.length());
         }
