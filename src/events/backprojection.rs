@@ -124,6 +124,7 @@ pub fn fit_line(
     t_ref_ns: i64,
     t_start_ns: i64,
     t_end_ns: i64,
+    time_scale_px_per_s: f64,
     params: &LineParams,
 ) -> Option<LineFit> {
     let mut inliers = vec![true; points.len()];
@@ -163,7 +164,7 @@ pub fn fit_line(
         normal: [ml.a / norm, ml.b / norm, ml.c1 / norm],
         offset: ml.c0 / norm,
         t_ref_ns,
-        time_scale_px_per_s: params.time_scale_px_per_s,
+        time_scale_px_per_s,
         rms: (sum_r2 / pts.len() as f64).sqrt(),
     };
 
@@ -254,14 +255,13 @@ impl DetectedLine {
                 Some([x, y, (e.t_ns - self.plane.t_ref_ns) as f64 * s])
             })
             .collect();
-        let mut p = params.clone();
-        p.time_scale_px_per_s = self.plane.time_scale_px_per_s;
         let fit = fit_line(
             &pts,
             self.plane.t_ref_ns,
             self.t_start_ns,
             self.t_end_ns,
-            &p,
+            self.plane.time_scale_px_per_s,
+            params,
         )?;
         Some((fit.start, fit.end))
     }
@@ -288,9 +288,9 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             let e = ((k >> 33) as f64 / (1u64 << 31) as f64 - 0.5) * 0.6;
             let r = rho0 + v * t + e;
-            pts.push([a * r - b * s, b * r + a * s, p.time_scale_px_per_s * t]);
+            pts.push([a * r - b * s, b * r + a * s, 300.0 * t]);
         }
-        let fit = fit_line(&pts, 0, 0, 10_000_000, &p).unwrap();
+        let fit = fit_line(&pts, 0, 0, 10_000_000, 300.0, &p).unwrap();
         let want = |t: f64| [a, b, -(rho0 + v * t)];
         for (l, t) in [(fit.start, 0.0), (fit.end, 0.01)] {
             let w = want(t);

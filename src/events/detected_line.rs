@@ -156,6 +156,8 @@ pub struct WindowLines {
     pub hot_pixel_events: usize,
     /// Events flagged as noise by radius outlier removal.
     pub noise_events: usize,
+    /// The time scale `c_z` (px/s) used for this window's cloud.
+    pub time_scale_px_per_s: f64,
     /// What happened.
     pub outcome: WindowOutcome,
     /// The lines, longest first (ties broken by position, so the order is deterministic).

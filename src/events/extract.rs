@@ -14,6 +14,7 @@ use crate::events::line_merging::{Candidate, merge_fragments};
 use crate::events::normals::local_planes;
 use crate::events::plane_frame::split_at_gaps;
 use crate::events::segmentation::segment_planes;
+use crate::events::time_scale::median_normal_speed;
 use crate::events::window::{Window, check_chunk, split_windows};
 use crate::events::{LineError, LineParams, Windowing};
 use crate::sources::EventChunk;
@@ -67,6 +68,9 @@ pub fn detect_lines(
         events_in: xs.len(),
         hot_pixel_events: 0,
         noise_events: 0,
+        time_scale_px_per_s: params
+            .time_scale_px_per_s
+            .unwrap_or(params.fallback_time_scale()),
         outcome: WindowOutcome::NoLines,
         lines: Vec::new(),
     };
@@ -101,14 +105,22 @@ pub fn detect_lines(
         return Ok(out);
     }
     let t_ref = window.t_start_ns + (window.t_end_ns - window.t_start_ns) / 2;
-    let cloud = SpacetimeCloud::new(
-        xs,
-        ys,
-        ts,
-        keep.iter().copied(),
-        t_ref,
-        params.time_scale_px_per_s,
-    );
+    let cz = match params.time_scale_px_per_s {
+        Some(cz) => cz,
+        None => {
+            let max_delay = ((window.t_end_ns - window.t_start_ns) / 4).max(1);
+            median_normal_speed(params.width, params.height, xs, ys, ts, &keep, max_delay)
+                .map(|v| {
+                    (v * params.auto_time_scale_factor).clamp(
+                        0.02 * params.fallback_time_scale(),
+                        50.0 * params.fallback_time_scale(),
+                    )
+                })
+                .unwrap_or_else(|| params.fallback_time_scale())
+        }
+    };
+    out.time_scale_px_per_s = cz;
+    let cloud = SpacetimeCloud::new(xs, ys, ts, keep.iter().copied(), t_ref, cz);
 
     // B: normals, segmentation.
     let Some(lp) = local_planes(&cloud.points, params.k_neighbours, params.denoise.as_ref()) else {
@@ -136,7 +148,8 @@ pub fn detect_lines(
             .iter()
             .map(|&m| r.start + cloud.event_index[m as usize] as usize)
             .collect();
-        let Some(fit) = fit_line(&pts, t_ref, window.t_start_ns, window.t_end_ns, params) else {
+        let Some(fit) = fit_line(&pts, t_ref, window.t_start_ns, window.t_end_ns, cz, params)
+        else {
             continue;
         };
         let whole = Candidate::from_fit(&pts, &evs, fit);
@@ -157,12 +170,12 @@ pub fn detect_lines(
             }
             let gp: Vec<[f64; 3]> = group.iter().map(|&i| whole.points[i]).collect();
             let ge: Vec<usize> = group.iter().map(|&i| whole.events[i]).collect();
-            if let Some(f) = fit_line(&gp, t_ref, window.t_start_ns, window.t_end_ns, params) {
+            if let Some(f) = fit_line(&gp, t_ref, window.t_start_ns, window.t_end_ns, cz, params) {
                 cands.push(Candidate::from_fit(&gp, &ge, f));
             }
         }
     }
-    let cands = merge_fragments(cands, t_ref, window.t_start_ns, window.t_end_ns, params);
+    let cands = merge_fragments(cands, t_ref, window.t_start_ns, window.t_end_ns, cz, params);
     let mut lines: Vec<DetectedLine> = Vec::new();
     for c in cands {
         let f = &c.fit;

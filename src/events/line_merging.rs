@@ -70,6 +70,7 @@ pub fn merge_fragments(
     t_ref_ns: i64,
     t_start_ns: i64,
     t_end_ns: i64,
+    time_scale_px_per_s: f64,
     params: &LineParams,
 ) -> Vec<Candidate> {
     let cos_merge = params.merge_angle_deg.to_radians().cos();
@@ -110,7 +111,14 @@ pub fn merge_fragments(
             pts.extend_from_slice(&cands[j].points);
             let mut evs = cands[i].events.clone();
             evs.extend_from_slice(&cands[j].events);
-            let Some(f) = fit_line(&pts, t_ref_ns, t_start_ns, t_end_ns, params) else {
+            let Some(f) = fit_line(
+                &pts,
+                t_ref_ns,
+                t_start_ns,
+                t_end_ns,
+                time_scale_px_per_s,
+                params,
+            ) else {
                 continue;
             };
             let worse = cands[i].fit.plane.rms.max(cands[j].fit.plane.rms);

@@ -29,6 +29,7 @@ pub mod params;
 pub mod plane_frame;
 pub mod raster;
 pub mod segmentation;
+pub mod time_scale;
 pub mod tracking;
 pub mod window;
 

@@ -10,10 +10,11 @@
 //! case: neighbouring pixels across the edge are `c_z/v` apart in the cloud, so a pixel's k
 //! nearest neighbours all lie on the one digital line it belongs to and its PCA normal is
 //! undefined. Flat planes (edges faster than `c_z`) are harmless: neighbourhoods are 2-D pixel
-//! discs. So `c_z` is chosen *below* typical edge speeds; the default is a quarter of the
-//! sensor width per second (320 px/s for an EVK4, 60 px/s for a DAVIS240), measured on the
-//! synthetic scenes of `tests/lines_synthetic.rs` (at 4× that, edges moving at ~50 px/s were
-//! lost). Two parallel edges `W` px apart moving at `v` stay `W·c_z/v` apart in the cloud, which
+//! discs. Too small a `c_z` squashes the whole window into one flat slab. So by default `c_z` is
+//! measured per window: half the median normal edge speed (see [`crate::events::time_scale`]);
+//! a fixed `c_z` can be set. On the synthetic scenes of `tests/lines_synthetic.rs`, a fixed
+//! `c_z` 13× the slowest edge's speed lost that edge; on the 13 ms `boxes_rotation` slice a
+//! fixed 60 px/s squashed everything into one slab. Two parallel edges `W` px apart moving at `v` stay `W·c_z/v` apart in the cloud, which
 //! must exceed `thickness_px`; the seed's `c_z` of 3000–8000 is the same trade-off for faster
 //! motion and sub-millisecond windows. Timing jitter `σ_t` thickens a plane by at most `σ_t·v`
 //! pixels whatever `c_z` is, so the thickness tolerance stays in pixels.
@@ -46,8 +47,13 @@ pub struct LineParams {
     pub width: u32,
     /// Sensor height in pixels. Events with `y >= height` are an error.
     pub height: u32,
-    /// `c_z`: pixels per second of event time in the 3-D cloud. Default: `width / 4` px/s.
-    pub time_scale_px_per_s: f64,
+    /// `c_z`: pixels per second of event time in the 3-D cloud. `None` (the default) chooses it
+    /// per window as `auto_time_scale_factor ×` the window's median normal edge speed (see
+    /// [`crate::events::time_scale`]), falling back to `width / 4` px/s.
+    pub time_scale_px_per_s: Option<f64>,
+    /// See `time_scale_px_per_s`. Default 0.5: planes a little flatter than 45°, which keeps
+    /// edges slower than the median well-conditioned.
+    pub auto_time_scale_factor: f64,
     /// A pixel firing more than `hot_pixel_factor` times the mean count of the active pixels
     /// of a window (and at least `hot_pixel_min_events`) is hot and its events are dropped.
     /// Default 20.
@@ -66,7 +72,8 @@ pub struct LineParams {
     /// (pixels, in the cloud). Default 1.5 px.
     pub thickness_px: f64,
     /// Only events with local surface variation `λ₀/(λ₀+λ₁+λ₂)` below this seed and extend a
-    /// region (others may join it but not grow it). Default 0.05.
+    /// region (others may join it but not grow it). Default 0.1 (at 0.05 real DAVIS240 windows
+    /// of `boxes_rotation` grew 4 planes instead of 17).
     pub max_seed_curvature: f64,
     /// Adjacent regions whose planes are within this angle are merged. Default 6°.
     pub merge_angle_deg: f64,
@@ -95,14 +102,15 @@ impl LineParams {
         LineParams {
             width,
             height,
-            time_scale_px_per_s: width as f64 / 4.0,
+            time_scale_px_per_s: None,
+            auto_time_scale_factor: 0.5,
             hot_pixel_factor: 20.0,
             hot_pixel_min_events: 16,
             denoise: Some(DenoiseParams::default()),
             k_neighbours: 16,
             max_normal_angle_deg: 20.0,
             thickness_px: 1.5,
-            max_seed_curvature: 0.05,
+            max_seed_curvature: 0.1,
             merge_angle_deg: 6.0,
             min_window_events: 64,
             min_support: 40,
@@ -111,6 +119,11 @@ impl LineParams {
             inlier_sigmas: 3.0,
             max_rms_px: 1.2,
         }
+    }
+
+    /// The time scale used when it is not set and cannot be estimated: `width / 4` px/s.
+    pub fn fallback_time_scale(&self) -> f64 {
+        self.width as f64 / 4.0
     }
 
     /// Checks that every parameter is usable.
@@ -126,7 +139,11 @@ impl LineParams {
             );
         }
         let pos = [
-            ("time_scale_px_per_s", self.time_scale_px_per_s),
+            (
+                "time_scale_px_per_s",
+                self.time_scale_px_per_s.unwrap_or(1.0),
+            ),
+            ("auto_time_scale_factor", self.auto_time_scale_factor),
             ("hot_pixel_factor", self.hot_pixel_factor),
             ("max_normal_angle_deg", self.max_normal_angle_deg),
             ("thickness_px", self.thickness_px),
@@ -184,7 +201,8 @@ mod tests {
         let evk4 = LineParams::for_sensor(1280, 720);
         let davis = LineParams::for_sensor(240, 180);
         assert!(evk4.validate().is_ok() && davis.validate().is_ok());
-        assert_eq!(evk4.time_scale_px_per_s, 320.0);
+        assert_eq!(evk4.time_scale_px_per_s, None);
+        assert_eq!(evk4.fallback_time_scale(), 320.0);
         assert!((evk4.min_length_px - 0.02 * (1280f64.hypot(720.0))).abs() < 1e-9);
         assert_eq!(davis.min_length_px, 10.0);
     }
@@ -196,7 +214,7 @@ mod tests {
         let e = p.validate().unwrap_err().to_string();
         assert!(e.contains("k_neighbours"), "{e}");
         let mut p = LineParams::for_sensor(640, 480);
-        p.time_scale_px_per_s = f64::NAN;
+        p.time_scale_px_per_s = Some(f64::NAN);
         assert!(p.validate().unwrap_err().to_string().contains("time_scale"));
     }
 }
