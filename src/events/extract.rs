@@ -123,7 +123,12 @@ pub fn detect_lines(
     let cloud = SpacetimeCloud::new(xs, ys, ts, keep.iter().copied(), t_ref, cz);
 
     // B: normals, segmentation.
-    let Some(lp) = local_planes(&cloud.points, params.k_neighbours, params.denoise.as_ref()) else {
+    let Some(lp) = local_planes(
+        &cloud.points,
+        params.k_neighbours,
+        params.neighbour_radius_px,
+        params.denoise.as_ref(),
+    ) else {
         out.outcome = WindowOutcome::DegenerateSupport {
             distinct_pixels: distinct,
         };

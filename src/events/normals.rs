@@ -39,14 +39,18 @@ impl LocalPlanes {
     }
 }
 
-/// Computes the k-NN graph, normals, curvature and noise flags of `points`.
+/// Computes the k-NN graph (neighbours within `radius` only), normals, curvature and noise
+/// flags of `points`. Bounding the search radius prunes most of the k-d tree: beyond a few
+/// pixels a neighbour says nothing about the local plane anyway.
 ///
 /// Returns `None` when the cloud has fewer than 4 points or the tree cannot be built.
 pub fn local_planes(
     points: &[[f32; 3]],
     k: usize,
+    radius: f64,
     denoise: Option<&DenoiseParams>,
 ) -> Option<LocalPlanes> {
+    let r2 = (radius * radius) as f32;
     if points.len() < 4 {
         return None;
     }
@@ -73,6 +77,7 @@ pub fn local_planes(
                 let found = tree
                     .query(&q)
                     .nearest_n::<SquaredEuclidean<f32>>(query_k)
+                    .within(r2)
                     .execute();
                 d2.clear();
                 let row = &mut nb[j * k..(j + 1) * k];
@@ -87,6 +92,9 @@ pub fn local_planes(
                 }
                 if let Some(dp) = denoise {
                     ns[j] = is_noise(&d2, dp);
+                }
+                if m < 3 {
+                    continue;
                 }
                 // Covariance about the query point's neighbourhood mean, in f64.
                 let mut s = [0f64; 3];
@@ -233,7 +241,7 @@ mod tests {
                 pts.push([-2.0 * z, y, z]);
             }
         }
-        let lp = local_planes(&pts, 12, None).unwrap();
+        let lp = local_planes(&pts, 12, 10.0, None).unwrap();
         let want = [1.0 / 5f32.sqrt(), 0.0, 2.0 / 5f32.sqrt()];
         let n = lp.normals[210];
         let dot = (n[0] * want[0] + n[1] * want[1] + n[2] * want[2]).abs();
@@ -249,7 +257,7 @@ mod tests {
     #[test]
     fn all_points_on_one_pixel_give_no_normals() {
         let pts = vec![[5.0f32, 5.0, 0.0]; 50];
-        let lp = local_planes(&pts, 8, None).unwrap();
+        let lp = local_planes(&pts, 8, 10.0, None).unwrap();
         assert!(lp.normals.iter().all(|n| *n == [0.0; 3]));
     }
 }

@@ -65,6 +65,9 @@ pub struct LineParams {
     /// `k` of the k-nearest-neighbour search for normals and region growing. Default 16
     /// (the seed's 20–50 is more robust and slower; 16 keeps 1 M events/s).
     pub k_neighbours: usize,
+    /// Neighbours farther than this (cloud units, px) are not searched. Default 5 px; must be
+    /// at least `denoise.radius_px`.
+    pub neighbour_radius_px: f64,
     /// Region growing joins a neighbour whose normal is within this angle of the region's
     /// plane normal. Default 20°.
     pub max_normal_angle_deg: f64,
@@ -108,6 +111,7 @@ impl LineParams {
             hot_pixel_min_events: 16,
             denoise: Some(DenoiseParams::default()),
             k_neighbours: 16,
+            neighbour_radius_px: 5.0,
             max_normal_angle_deg: 20.0,
             thickness_px: 1.5,
             max_seed_curvature: 0.1,
@@ -147,6 +151,7 @@ impl LineParams {
             ("hot_pixel_factor", self.hot_pixel_factor),
             ("max_normal_angle_deg", self.max_normal_angle_deg),
             ("thickness_px", self.thickness_px),
+            ("neighbour_radius_px", self.neighbour_radius_px),
             ("max_seed_curvature", self.max_seed_curvature),
             ("merge_angle_deg", self.merge_angle_deg),
             ("min_length_px", self.min_length_px),
@@ -176,6 +181,15 @@ impl LineParams {
                 return bad(
                     "denoise.radius_px",
                     format!("{}: expected a finite value > 0", d.radius_px),
+                );
+            }
+            if d.radius_px > self.neighbour_radius_px {
+                return bad(
+                    "denoise.radius_px",
+                    format!(
+                        "{}: expected at most neighbour_radius_px ({})",
+                        d.radius_px, self.neighbour_radius_px
+                    ),
                 );
             }
             if d.min_neighbours == 0 || d.min_neighbours >= self.k_neighbours {

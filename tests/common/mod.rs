@@ -266,3 +266,24 @@ pub fn score(lines: &[([f64; 3], [f64; 2])], edges: &[TrueEdge], min_len: f64) -
         max_edge_rms_px: max_rms,
     }
 }
+
+/// A dense EVK4 scene for throughput: a 4×3 grid of 150×100 px rectangles moving fast
+/// (≈ 500 000 events in 50 ms with the default noise).
+pub fn dense_evk4_scene() -> Vec<MovingPolygon> {
+    let mut v = Vec::new();
+    for gy in 0..3 {
+        for gx in 0..4 {
+            let (x0, y0) = (60.0 + gx as f64 * 300.0, 60.0 + gy as f64 * 220.0);
+            v.push(MovingPolygon {
+                vertices: vec![
+                    [x0, y0],
+                    [x0 + 150.0, y0 + 8.0],
+                    [x0 + 144.0, y0 + 108.0],
+                    [x0 - 6.0, y0 + 100.0],
+                ],
+                velocity: [1500.0, 1100.0],
+            });
+        }
+    }
+    v
+}
