@@ -326,7 +326,9 @@ mod tests {
         let mut r = Raster::zeros(120, 90);
         let mut s = 12345u64;
         for v in &mut r.data {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             *v = 100.0 + ((s >> 40) % 20) as f32;
         }
         let segs = detect_segments(&r, &SegmentParams::default());

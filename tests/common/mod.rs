@@ -3,6 +3,8 @@
 //! simulator (that lives in `rigcal::sim`): just enough ground truth to bound the detector.
 #![allow(dead_code)]
 
+pub mod ecd;
+
 use rigcal::sources::EventChunk;
 
 /// Deterministic random numbers (splitmix64).

@@ -1,0 +1,129 @@
+//! The full accuracy and throughput table of line extraction (issue 6).
+//!
+//! ```text
+//! RIGCAL_DATA=../shared/data cargo run --release --example line_accuracy
+//! ```
+//!
+//! 1. Synthetic EVK4 windows (translating polygons, tests/common generator) at the default
+//!    noise and at 3× it, over 10 seeds: recall and precision for edges ≥ 50 px, RMS
+//!    perpendicular distance at mid-window, worst angle error, duplicate detections.
+//! 2. Real ECD rotation slices: end line vs start line moved by K·R·K⁻¹, per slice.
+//! 3. Throughput of one dense 50 ms EVK4 window (≈ 580 k events) on one thread.
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use std::time::Instant;
+
+use common::{Noise, dense_evk4_scene, evk4_scene, generate, score};
+use rigcal::events::window::Window;
+use rigcal::events::{LineParams, detect_lines};
+
+fn synthetic(level: f64) {
+    let scene = evk4_scene();
+    let params = LineParams::for_sensor(1280, 720);
+    let (mut edges, mut matched, mut det, mut correct, mut s2, mut worst_ang, mut n_rms) =
+        (0, 0, 0, 0, 0.0, 0f64, 0);
+    for seed in 0..10u64 {
+        let chunk = generate(
+            &scene,
+            1280,
+            720,
+            0.05,
+            0,
+            Noise::default_level().scaled(level),
+            100 + seed,
+        );
+        let w = Window {
+            range: 0..chunk.len(),
+            t_start_ns: 0,
+            t_end_ns: 50_000_000,
+        };
+        let out = detect_lines(&chunk, &w, 0, &params).expect("detect");
+        let lines: Vec<_> = out
+            .lines
+            .iter()
+            .map(|l| {
+                let m0 = l.start.midpoint();
+                let m1 = l.end.midpoint();
+                (
+                    l.plane.line_at(25_000_000).expect("line"),
+                    [(m0[0] + m1[0]) / 2.0, (m0[1] + m1[1]) / 2.0],
+                )
+            })
+            .collect();
+        let truth: Vec<_> = scene.iter().flat_map(|p| p.edges_at(0.025)).collect();
+        let s = score(&lines, &truth, 50.0);
+        edges += s.true_edges;
+        matched += s.matched_edges;
+        det += s.detections;
+        correct += s.correct_detections;
+        if s.matched_edges > 0 {
+            s2 += s.rms_px.powi(2) * s.matched_edges as f64;
+            n_rms += s.matched_edges;
+        }
+        worst_ang = worst_ang.max(s.max_angle_deg);
+    }
+    println!(
+        "{:>5.0}x | {:>6.1} % | {:>9.1} % | {:>9.4} | {:>9.4} | {:>10}",
+        level,
+        100.0 * matched as f64 / edges as f64,
+        100.0 * correct as f64 / det.max(1) as f64,
+        (s2 / n_rms.max(1) as f64).sqrt(),
+        worst_ang,
+        det - matched.min(det),
+    );
+}
+
+fn main() {
+    println!("Synthetic EVK4, 50 ms windows, 7 edges of 300–400 px, 10 seeds");
+    println!(" noise | recall   | precision   | RMS px    | max angle° | extra lines");
+    for level in [1.0, 3.0] {
+        synthetic(level);
+    }
+    println!();
+    println!("ECD rotation slices (real DAVIS240C): end line vs rotated start line");
+    for (name, win) in [
+        ("shapes_rotation", Some(25_000_000)),
+        ("boxes_rotation", None),
+        ("dynamic_rotation", None),
+        ("poster_rotation", None),
+    ] {
+        match common::ecd::evaluate(name, win, false) {
+            Some((a, _)) => println!(
+                "{name:>17}: {:3} lines, RMS {:.3} px, worst line {:.3} px, unmoved-start RMS {:.3} px",
+                a.lines, a.rms_px, a.worst_px, a.rms_if_static_px
+            ),
+            None => println!("{name:>17}: skipped (set RIGCAL_DATA)"),
+        }
+    }
+    println!();
+    let chunk = generate(&dense_evk4_scene(), 1280, 720, 0.05, 0, Noise::default_level(), 3);
+    let params = LineParams::for_sensor(1280, 720);
+    let w = Window {
+        range: 0..chunk.len(),
+        t_start_ns: 0,
+        t_end_ns: 50_000_000,
+    };
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("thread pool");
+    let mut best = f64::INFINITY;
+    let mut n_lines = 0;
+    for _ in 0..3 {
+        let t = Instant::now();
+        n_lines = one
+            .install(|| detect_lines(&chunk, &w, 0, &params))
+            .expect("detect")
+            .lines
+            .len();
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    println!(
+        "Dense EVK4 window: {} events -> {n_lines} lines in {:.3} s on one thread ({:.2} M events/s, best of 3)",
+        chunk.len(),
+        best,
+        chunk.len() as f64 / best / 1e6
+    );
+}
