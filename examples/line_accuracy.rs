@@ -75,6 +75,17 @@ fn synthetic(level: f64) {
     );
 }
 
+/// CPU time of the calling thread (ns) from `/proc/thread-self/schedstat` (Linux), so the figure
+/// is meaningful on a loaded machine; `None` elsewhere.
+fn thread_cpu_ns() -> Option<u64> {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()
+}
+
 fn main() {
     println!("Synthetic EVK4, 50 ms windows, 7 edges of 300–400 px, 10 seeds");
     println!(" noise | recall   | precision   | RMS px    | max angle° | extra lines");
@@ -87,6 +98,7 @@ fn main() {
         ("shapes_rotation", Some(25_000_000)),
         ("boxes_rotation", None),
         ("dynamic_rotation", None),
+        ("dynamic_rotation", Some(10_000_000)),
         ("poster_rotation", None),
     ] {
         match common::ecd::evaluate(name, win, false) {
@@ -98,7 +110,15 @@ fn main() {
         }
     }
     println!();
-    let chunk = generate(&dense_evk4_scene(), 1280, 720, 0.05, 0, Noise::default_level(), 3);
+    let chunk = generate(
+        &dense_evk4_scene(),
+        1280,
+        720,
+        0.05,
+        0,
+        Noise::default_level(),
+        3,
+    );
     let params = LineParams::for_sensor(1280, 720);
     let w = Window {
         range: 0..chunk.len(),
@@ -110,20 +130,36 @@ fn main() {
         .build()
         .expect("thread pool");
     let mut best = f64::INFINITY;
+    let mut best_cpu = f64::INFINITY;
     let mut n_lines = 0;
     for _ in 0..3 {
         let t = Instant::now();
-        n_lines = one
-            .install(|| detect_lines(&chunk, &w, 0, &params))
-            .expect("detect")
-            .lines
-            .len();
+        let (n, cpu) = one.install(|| {
+            let c0 = thread_cpu_ns();
+            let n = detect_lines(&chunk, &w, 0, &params)
+                .expect("detect")
+                .lines
+                .len();
+            let cpu = c0.zip(thread_cpu_ns()).map(|(a, b)| (b - a) as f64 * 1e-9);
+            (n, cpu)
+        });
+        n_lines = n;
         best = best.min(t.elapsed().as_secs_f64());
+        best_cpu = best_cpu.min(cpu.unwrap_or(f64::NAN));
     }
     println!(
-        "Dense EVK4 window: {} events -> {n_lines} lines in {:.3} s on one thread ({:.2} M events/s, best of 3)",
+        "Dense EVK4 window: {} events -> {n_lines} lines on one thread: wall {:.3} s, thread CPU \
+         {:.3} s ({:.2} M events/s of CPU time), best of 3",
         chunk.len(),
         best,
-        chunk.len() as f64 / best / 1e6
+        best_cpu,
+        chunk.len() as f64 / best_cpu / 1e6
+    );
+    let t = Instant::now();
+    let _ = detect_lines(&chunk, &w, 0, &params).expect("detect");
+    println!(
+        "  same window on the whole rayon pool ({} threads): wall {:.3} s",
+        rayon::current_num_threads(),
+        t.elapsed().as_secs_f64()
     );
 }

@@ -3,7 +3,7 @@
 //!
 //! Two candidates are merged when their image lines are within `merge_angle_deg` at mid-window,
 //! each one's support centroid lies within `3·max(rms)` of the other's plane, the gap between
-//! their extents along the line is at most `max_gap_px`, and the plane refitted to the union is
+//! their extents along the line is at most `max_merge_gap_px`, and the plane refitted to the union is
 //! as good as the worse of the two (`rms ≤ 1.25·max(rms)`). Pairs are tried best-first
 //! (smallest angle) and the pass repeats until nothing merges, so the result does not depend on
 //! the fragments' order in memory.
@@ -93,7 +93,7 @@ pub fn merge_fragments(
                 let dir = cands[i].fit.start.direction();
                 let (ei, ej) = (cands[i].extent_along(dir), cands[j].extent_along(dir));
                 let gap = (ej[0] - ei[1]).max(ei[0] - ej[1]);
-                if gap > params.max_gap_px {
+                if gap > params.max_merge_gap_px.max(params.max_gap_px) {
                     continue;
                 }
                 pairs.push((1.0 - dot.abs(), i, j));

@@ -17,6 +17,7 @@
 pub mod backprojection;
 pub mod cloud;
 pub mod denoise;
+pub mod detect_output;
 pub mod detected_line;
 pub mod error;
 pub mod extract;

@@ -90,6 +90,10 @@ pub struct LineParams {
     /// Collinear pieces of one plane separated by more than this gap (pixels along the line)
     /// become separate lines. Default 4 px.
     pub max_gap_px: f64,
+    /// Fragments of one line (same plane) are merged back across gaps up to this length
+    /// (pixels along the line): slowly moving edges fire sparsely. Default 3 % of the sensor
+    /// diagonal (44 px for an EVK4, 9 px for a DAVIS240).
+    pub max_merge_gap_px: f64,
     /// Support events farther than this many robust σ from the refitted plane are dropped
     /// before the final fit. Default 3.0.
     pub inlier_sigmas: f64,
@@ -120,6 +124,7 @@ impl LineParams {
             min_support: 40,
             min_length_px: (0.02 * diag).max(10.0),
             max_gap_px: 4.0,
+            max_merge_gap_px: 0.03 * diag,
             inlier_sigmas: 3.0,
             max_rms_px: 1.2,
         }
@@ -156,6 +161,7 @@ impl LineParams {
             ("merge_angle_deg", self.merge_angle_deg),
             ("min_length_px", self.min_length_px),
             ("max_gap_px", self.max_gap_px),
+            ("max_merge_gap_px", self.max_merge_gap_px),
             ("inlier_sigmas", self.inlier_sigmas),
             ("max_rms_px", self.max_rms_px),
         ];
