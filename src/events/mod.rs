@@ -4,15 +4,19 @@
 //! The path of one window, each step one file:
 //!
 //! ```text
-//! EventChunk ─► window ─► hot_pixels ─► cloud (x, y, c_z·t) ─► normals (k-NN, PCA) + denoise
-//!            ─► segmentation (region growing, normal merging) ─► plane_frame (2-D layout)
-//!            ─► backprojection (line at window start and end, endpoints, covariance)
-//!            ─► tracking (identities across windows)
+//! EventChunk ─► window ─► hot_pixels ─► time_scale (c_z from the events) ─► cloud (x, y, c_z·t)
+//!            ─► normals (kiddo k-NN, PCA) + denoise (radius outliers)
+//!            ─► segmentation (region growing, normal merging) ─► plane_frame (2-D layout,
+//!               collinear pieces split at gaps) ─► backprojection (moving-line fit: line at
+//!               window start and end, endpoints, covariance) ─► line_merging (fragments)
+//!            ─► tracking (identities across windows, short-lived lines dropped)
 //! ```
 //!
 //! [`extract::detect_lines`] runs one window, [`extract::detect_lines_in_windows`] runs many in
-//! parallel with a deterministic output order. [`line_detector`] is the 2-D segment detector
-//! for grayscale images (frame cameras, accumulated-event images).
+//! parallel with a deterministic output order. Lines are in raw (distorted) pixels;
+//! [`DetectedLine::undistorted`] refits them through an undistortion map. [`line_detector`] is
+//! the 2-D segment detector for grayscale images (frame cameras, accumulated-event images);
+//! [`detect_output`] writes what `rigcal detect` shows (JSON + overlay PNG per window).
 
 pub mod backprojection;
 pub mod cloud;
