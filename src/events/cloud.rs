@@ -3,7 +3,8 @@
 //! Coordinates are `f32` for the k-d tree (enough: sub-millipixel at 32 k px) and relative to
 //! a reference time near the window's middle, so `c_z·t` stays small.
 
-/// Points of one window and the chunk index each came from.
+/// Points of one window and the chunk index each came from, in a spatially coherent order
+/// (16×16-pixel tiles, then event order).
 pub struct SpacetimeCloud {
     /// `[x, y, c_z·(t − t_ref)]`, pixels.
     pub points: Vec<[f32; 3]>,
@@ -36,6 +37,16 @@ impl SpacetimeCloud {
             ]);
             event_index.push(i as u32);
         }
+        // Spatially coherent order (16×16-pixel tiles, then time): consecutive k-NN queries then
+        // visit the same part of the k-d tree, which is markedly faster than time order.
+        let mut order: Vec<u32> = (0..points.len() as u32).collect();
+        let key = |i: u32| {
+            let e = event_index[i as usize] as usize;
+            ((y[e] as u64 >> 4) << 48) | ((x[e] as u64 >> 4) << 32) | e as u64
+        };
+        order.sort_unstable_by_key(|&i| key(i));
+        let points = order.iter().map(|&i| points[i as usize]).collect();
+        let event_index = order.iter().map(|&i| event_index[i as usize]).collect();
         SpacetimeCloud {
             points,
             event_index,

@@ -182,7 +182,9 @@ pub fn detect_lines(
     }
     let cands = merge_fragments(cands, t_ref, window.t_start_ns, window.t_end_ns, cz, params);
     let mut lines: Vec<DetectedLine> = Vec::new();
-    for c in cands {
+    for mut c in cands {
+        // Support in event (time) order.
+        c.events.sort_unstable();
         let f = &c.fit;
         let length = f.start.length().max(f.end.length());
         if f.plane.rms > params.max_rms_px || length < params.min_length_px {
