@@ -43,7 +43,8 @@ impl Default for DenoiseParams {
 /// All parameters of line extraction from events.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LineParams {
-    /// Sensor width in pixels. Events with `x >= width` are an error.
+    /// Sensor width in pixels (1..=16384, at most 64 Mpx in all). Events with `x >= width`
+    /// are an error.
     pub width: u32,
     /// Sensor height in pixels. Events with `y >= height` are an error.
     pub height: u32,
@@ -138,11 +139,17 @@ impl LineParams {
     /// Checks that every parameter is usable.
     pub fn validate(&self) -> Result<(), LineError> {
         let bad = |name, what: String| Err(LineError::InvalidParameter { name, what });
-        if self.width == 0 || self.height == 0 || self.width > 1 << 15 || self.height > 1 << 15 {
+        // Per-pixel buffers are sized by the resolution: bound it (64 Mpx, 16384 per side).
+        if self.width == 0
+            || self.height == 0
+            || self.width > 1 << 14
+            || self.height > 1 << 14
+            || self.width as u64 * self.height as u64 > 1 << 26
+        {
             return bad(
                 "width/height",
                 format!(
-                    "{}x{}: expected 1..=32768 pixels each",
+                    "{}x{}: expected 1..=16384 pixels each and at most 64 Mpx",
                     self.width, self.height
                 ),
             );
@@ -236,5 +243,7 @@ mod tests {
         let mut p = LineParams::for_sensor(640, 480);
         p.time_scale_px_per_s = Some(f64::NAN);
         assert!(p.validate().unwrap_err().to_string().contains("time_scale"));
+        assert!(LineParams::for_sensor(16384, 16384).validate().is_err());
+        assert!(LineParams::for_sensor(0, 480).validate().is_err());
     }
 }
