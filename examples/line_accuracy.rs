@@ -16,7 +16,6 @@ mod common;
 use std::time::Instant;
 
 use common::{Noise, dense_evk4_scene, evk4_scene, generate, score};
-use rigcal::events::normals::NeighbourSearch;
 use rigcal::events::window::Window;
 use rigcal::events::{LineParams, detect_lines};
 
@@ -155,23 +154,6 @@ fn main() {
         best,
         best_cpu,
         chunk.len() as f64 / best_cpu / 1e6
-    );
-    let mut tree = params.clone();
-    tree.neighbour_search = NeighbourSearch::KdTree;
-    let (n_tree, cpu_tree) = one.install(|| {
-        let c0 = thread_cpu_ns();
-        let n = detect_lines(&chunk, &w, 0, &tree)
-            .expect("detect")
-            .lines
-            .len();
-        (
-            n,
-            c0.zip(thread_cpu_ns()).map(|(a, b)| (b - a) as f64 * 1e-9),
-        )
-    });
-    println!(
-        "  same with the kiddo k-d tree neighbour search: {n_tree} lines, thread CPU {:.3} s",
-        cpu_tree.unwrap_or(f64::NAN)
     );
     let t = Instant::now();
     let _ = detect_lines(&chunk, &w, 0, &params).expect("detect");
