@@ -127,7 +127,6 @@ pub fn detect_lines(
         &cloud.points,
         params.k_neighbours,
         params.neighbour_radius_px,
-        params.neighbour_search,
         params.denoise.as_ref(),
     ) else {
         out.outcome = WindowOutcome::DegenerateSupport {

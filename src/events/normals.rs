@@ -39,150 +39,22 @@ impl LocalPlanes {
     }
 }
 
-/// How the k nearest neighbours are found. Both give the `k` nearest within the radius, sorted
-/// by distance then index (they can differ only among points tied at the `k`-th distance);
-/// `tests::grid_and_kd_tree_agree` checks it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum NeighbourSearch {
-    /// kiddo's immutable k-d tree, built once per window, `nearest_n` + `within` with
-    /// `SquaredEuclidean`.
-    KdTree,
-    /// A per-pixel index of the cloud: events sit on the integer pixel lattice, so the
-    /// candidates of a query are the events of the pixels within the radius whose `c_z·t` is
-    /// within the radius (binary search in each pixel's time-ordered list). On the dense EVK4
-    /// window of `examples/line_accuracy.rs` this is several times faster than the tree.
-    PixelGrid,
-}
-
-/// Events of a cloud bucketed by pixel, each bucket ordered by `z`.
-struct PixelGrid {
-    width: usize,
-    height: usize,
-    start: Vec<u32>,
-    items: Vec<u32>,
-}
-
-impl PixelGrid {
-    fn new(points: &[[f32; 3]]) -> Option<Self> {
-        let mut width = 0usize;
-        let mut height = 0usize;
-        for p in points {
-            if !(p[0] >= 0.0 && p[1] >= 0.0 && p[0] < 65536.0 && p[1] < 65536.0) {
-                return None;
-            }
-            width = width.max(p[0] as usize + 1);
-            height = height.max(p[1] as usize + 1);
-        }
-        let cells = width.checked_mul(height)?;
-        if cells > 1 << 26 {
-            return None;
-        }
-        let cell = |p: &[f32; 3]| p[1] as usize * width + p[0] as usize;
-        let mut start = vec![0u32; cells + 1];
-        for p in points {
-            start[cell(p) + 1] += 1;
-        }
-        for c in 0..cells {
-            start[c + 1] += start[c];
-        }
-        let mut fill = start.clone();
-        let mut items = vec![0u32; points.len()];
-        for (i, p) in points.iter().enumerate() {
-            let c = cell(p);
-            items[fill[c] as usize] = i as u32;
-            fill[c] += 1;
-        }
-        for c in 0..cells {
-            let s = &mut items[start[c] as usize..start[c + 1] as usize];
-            if s.len() > 1 {
-                s.sort_unstable_by(|&a, &b| {
-                    points[a as usize][2]
-                        .total_cmp(&points[b as usize][2])
-                        .then(a.cmp(&b))
-                });
-            }
-        }
-        Some(PixelGrid {
-            width,
-            height,
-            start,
-            items,
-        })
-    }
-
-    /// The `k` nearest neighbours of point `i` within `sqrt(r2)`, as `(d², index)` sorted.
-    fn query(&self, points: &[[f32; 3]], i: usize, k: usize, r2: f32, out: &mut Vec<(f32, u32)>) {
-        out.clear();
-        let q = points[i];
-        let r = r2.sqrt();
-        let ri = r.floor() as i64;
-        let (qx, qy) = (q[0] as i64, q[1] as i64);
-        for dy in -ri..=ri {
-            let y = qy + dy;
-            if y < 0 || y >= self.height as i64 {
-                continue;
-            }
-            for dx in -ri..=ri {
-                let x = qx + dx;
-                if x < 0 || x >= self.width as i64 {
-                    continue;
-                }
-                let dxy2 = (dx * dx + dy * dy) as f32;
-                if dxy2 > r2 {
-                    continue;
-                }
-                let c = y as usize * self.width + x as usize;
-                let bucket = &self.items[self.start[c] as usize..self.start[c + 1] as usize];
-                let zmin = q[2] - r;
-                let first = bucket.partition_point(|&j| points[j as usize][2] < zmin);
-                for &j in &bucket[first..] {
-                    let p = points[j as usize];
-                    let dz = p[2] - q[2];
-                    if dz > r {
-                        break;
-                    }
-                    let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + dz * dz;
-                    if d2 <= r2 && j as usize != i {
-                        out.push((d2, j));
-                    }
-                }
-            }
-        }
-        let by = |a: &(f32, u32), b: &(f32, u32)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
-        if out.len() > k {
-            out.select_nth_unstable_by(k, by);
-            out.truncate(k);
-        }
-        out.sort_unstable_by(by);
-    }
-}
-
-enum Searcher {
-    Tree(ImmutableKdTree<f32, 3>),
-    Grid(PixelGrid),
-}
-
 /// Computes the k-NN graph (neighbours within `radius` only), normals, curvature and noise
-/// flags of `points`. Bounding the search radius prunes most of the search: beyond a few
+/// flags of `points`. Bounding the search radius prunes most of the k-d tree: beyond a few
 /// pixels a neighbour says nothing about the local plane anyway.
 ///
-/// Returns `None` when the cloud has fewer than 4 points or the index cannot be built (for
-/// [`NeighbourSearch::PixelGrid`]: points off the non-negative integer lattice).
+/// Returns `None` when the cloud has fewer than 4 points or the tree cannot be built.
 pub fn local_planes(
     points: &[[f32; 3]],
     k: usize,
     radius: f64,
-    search: NeighbourSearch,
     denoise: Option<&DenoiseParams>,
 ) -> Option<LocalPlanes> {
     let r2 = (radius * radius) as f32;
     if points.len() < 4 {
         return None;
     }
-    let searcher = match search {
-        NeighbourSearch::KdTree => Searcher::Tree(ImmutableKdTree::new_from_slice(points).ok()?),
-        NeighbourSearch::PixelGrid => Searcher::Grid(PixelGrid::new(points)?),
-    };
+    let tree: ImmutableKdTree<f32, 3> = ImmutableKdTree::new_from_slice(points).ok()?;
     let k = k.min(points.len() - 1);
     let query_k = NonZeroUsize::new(k + 1)?;
     let n = points.len();
@@ -199,34 +71,24 @@ pub fn local_planes(
         .enumerate()
         .for_each(|(b, (((nb, nm), cv), ns))| {
             let mut d2 = Vec::with_capacity(k + 1);
-            let mut found: Vec<(f32, u32)> = Vec::with_capacity(4 * k);
             for j in 0..nm.len() {
                 let i = b * BLOCK + j;
                 let q = points[i];
-                match &searcher {
-                    Searcher::Tree(tree) => {
-                        found.clear();
-                        let res = tree
-                            .query(&q)
-                            .nearest_n::<SquaredEuclidean<f32>>(query_k)
-                            .within(r2)
-                            .execute();
-                        found.extend(
-                            res.iter()
-                                .filter(|r| r.item as usize != i)
-                                .map(|r| (r.distance, r.item)),
-                        );
-                        found.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-                        found.truncate(k);
-                    }
-                    Searcher::Grid(grid) => grid.query(points, i, k, r2, &mut found),
-                }
+                let found = tree
+                    .query(&q)
+                    .nearest_n::<SquaredEuclidean<f32>>(query_k)
+                    .within(r2)
+                    .execute();
                 d2.clear();
                 let row = &mut nb[j * k..(j + 1) * k];
-                let m = found.len();
-                for (slot, &(d, item)) in row.iter_mut().zip(&found) {
-                    *slot = item;
-                    d2.push(d);
+                let mut m = 0;
+                for r in &found {
+                    if r.item as usize == i || m == k {
+                        continue;
+                    }
+                    row[m] = r.item;
+                    d2.push(r.distance);
+                    m += 1;
                 }
                 if let Some(dp) = denoise {
                     ns[j] = is_noise(&d2, dp);
@@ -379,7 +241,7 @@ mod tests {
                 pts.push([-2.0 * z, y, z]);
             }
         }
-        let lp = local_planes(&pts, 12, 10.0, NeighbourSearch::KdTree, None).unwrap();
+        let lp = local_planes(&pts, 12, 10.0, None).unwrap();
         let want = [1.0 / 5f32.sqrt(), 0.0, 2.0 / 5f32.sqrt()];
         let n = lp.normals[210];
         let dot = (n[0] * want[0] + n[1] * want[1] + n[2] * want[2]).abs();
@@ -393,29 +255,9 @@ mod tests {
     }
 
     #[test]
-    fn grid_and_kd_tree_agree() {
-        // Integer pixels, times in a 3-px-thick slab: random-ish but deterministic.
-        let mut pts = vec![];
-        let mut s = 99u64;
-        for _ in 0..3000 {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let x = ((s >> 33) % 40) as f32;
-            let y = ((s >> 45) % 30) as f32;
-            let z = ((s >> 20) % 3000) as f32 / 1000.0;
-            pts.push([x, y, z]);
-        }
-        let a = local_planes(&pts, 10, 2.5, NeighbourSearch::KdTree, None).unwrap();
-        let b = local_planes(&pts, 10, 2.5, NeighbourSearch::PixelGrid, None).unwrap();
-        assert_eq!(a.neighbours, b.neighbours);
-        assert_eq!(a.normals, b.normals);
-    }
-
-    #[test]
     fn all_points_on_one_pixel_give_no_normals() {
         let pts = vec![[5.0f32, 5.0, 0.0]; 50];
-        let lp = local_planes(&pts, 8, 10.0, NeighbourSearch::PixelGrid, None).unwrap();
+        let lp = local_planes(&pts, 8, 10.0, None).unwrap();
         assert!(lp.normals.iter().all(|n| *n == [0.0; 3]));
     }
 }

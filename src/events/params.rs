@@ -20,7 +20,6 @@
 //! pixels whatever `c_z` is, so the thickness tolerance stays in pixels.
 
 use crate::events::LineError;
-use crate::events::normals::NeighbourSearch;
 
 /// Radius outlier removal (see [`crate::events::denoise`]).
 #[derive(Clone, Debug, PartialEq)]
@@ -70,9 +69,6 @@ pub struct LineParams {
     /// Neighbours farther than this (cloud units, px) are not searched. Default 5 px; must be
     /// at least `denoise.radius_px`.
     pub neighbour_radius_px: f64,
-    /// How neighbours are searched. Default [`NeighbourSearch::PixelGrid`] (exact, same
-    /// neighbours as the k-d tree, faster on event clouds).
-    pub neighbour_search: NeighbourSearch,
     /// Region growing joins a neighbour whose normal is within this angle of the region's
     /// plane normal. Default 20°.
     pub max_normal_angle_deg: f64,
@@ -121,7 +117,6 @@ impl LineParams {
             denoise: Some(DenoiseParams::default()),
             k_neighbours: 16,
             neighbour_radius_px: 5.0,
-            neighbour_search: NeighbourSearch::PixelGrid,
             max_normal_angle_deg: 20.0,
             thickness_px: 1.5,
             max_seed_curvature: 0.1,
