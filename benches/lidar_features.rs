@@ -4,7 +4,7 @@
 //!
 //! `cargo bench --bench lidar_features`
 
-#[path = "../tests/common/mod.rs"]
+#[path = "../tests/lidar_common/mod.rs"]
 mod common;
 
 use std::hint::black_box;

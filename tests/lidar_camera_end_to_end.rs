@@ -4,9 +4,9 @@
 //! Levenberg–Marquardt over the point-to-plane and point-to-line factors. The known
 //! `T_cam_lidar` must be recovered within bounds from the noise.
 
-mod common;
+mod lidar_common;
 
-use common::*;
+use lidar_common::*;
 use nalgebra::{DMatrix, Matrix3, Matrix6, Vector3, Vector6};
 use rigcal::geometry::{LieGroup, Manifold, SE3, SO3};
 use rigcal::graph::factors::{LidarToTarget, PointToLineFactor, PointToPlaneFactor};

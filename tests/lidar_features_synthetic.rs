@@ -4,12 +4,12 @@
 //! else), their planes must agree with the truth within bounds derived from the noise, and
 //! the edge points must lie on the box's true edges.
 
-mod common;
+mod lidar_common;
 
 use std::collections::BTreeMap;
 use std::sync::OnceLock;
 
-use common::*;
+use lidar_common::*;
 use rigcal::lidar::*;
 
 /// Every view's extraction, computed once and shared by the tests (each scan takes ~0.5 s in a

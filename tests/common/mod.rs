@@ -1,296 +1,291 @@
-//! Shared test helpers: a minimal spinning-lidar ray caster over a scene of planes and boxes.
-//!
-//! The scene is given in the lidar frame (origin at the sensor). Rays are cast on a grid of
-//! rings (elevations) × azimuths, every hit gets Gaussian range noise along its ray, and every
-//! point keeps the identity of the surface (and box face) it came from, so tests can measure
-//! precision and recall by plane identity. Used by the lidar integration tests and the
-//! lidar-features bench.
-
+//! A minimal synthetic event generator for line-extraction tests: the edges of translating
+//! polygons, with spatial jitter, duplicate events and uniform background noise. Not a
+//! simulator (that lives in `rigcal::sim`): just enough ground truth to bound the detector.
 #![allow(dead_code)]
 
-use nalgebra::Vector3;
-use rigcal::geometry::SE3;
-use rigcal::lidar::*;
-use rigcal::sources::pointcloud::PointCloud;
-use rigcal::testing::rng::SplitMix64;
+pub mod ecd;
 
-/// What a ray can hit.
+use rigcal::sources::EventChunk;
+
+/// Deterministic random numbers (splitmix64).
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Rng(seed)
+    }
+    pub fn u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    pub fn f64(&mut self) -> f64 {
+        (self.u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// Standard normal (Box–Muller).
+    pub fn normal(&mut self) -> f64 {
+        let u1 = self.f64().max(1e-300);
+        let u2 = self.f64();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
+
+/// A polygon translating at constant velocity: vertices at time 0 (px) and velocity (px/s).
 #[derive(Clone, Debug)]
-pub enum Surface {
-    /// An infinite plane `nᵀx + d = 0` (floor, wall).
-    Plane { normal: Vector3<f64>, d: f64 },
-    /// A box: pose `T_lidar_box` (origin at its centre) and side lengths along its axes.
-    Cuboid { pose: SE3, size: [f64; 3] },
+pub struct MovingPolygon {
+    pub vertices: Vec<[f64; 2]>,
+    pub velocity: [f64; 2],
 }
 
-/// Which surface a point came from: surface index, and for a box the face as
-/// `2·axis + (1 if +axis else 0)`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub struct Label {
-    pub surface: usize,
-    pub face: Option<usize>,
+/// One true edge at one time.
+#[derive(Clone, Copy, Debug)]
+pub struct TrueEdge {
+    pub a: [f64; 2],
+    pub b: [f64; 2],
 }
 
-/// A spinning lidar's sampling pattern.
-#[derive(Clone, Debug)]
-pub struct ScanPattern {
-    /// Ring elevations, radians, lowest first.
-    pub elevations: Vec<f64>,
-    /// Azimuths swept, radians.
-    pub azimuths: Vec<f64>,
-    /// Longest range, metres.
-    pub max_range: f64,
+impl TrueEdge {
+    pub fn length(&self) -> f64 {
+        (self.b[0] - self.a[0]).hypot(self.b[1] - self.a[1])
+    }
 }
 
-impl ScanPattern {
-    /// `rings` rings evenly from `el_lo` to `el_hi` degrees, azimuths from `az_lo` to `az_hi`
-    /// degrees in steps of `az_step` degrees.
-    pub fn spinning(
-        rings: usize,
-        el_deg: (f64, f64),
-        az_deg: (f64, f64),
-        az_step_deg: f64,
-    ) -> Self {
-        let elevations = (0..rings)
-            .map(|k| {
-                (el_deg.0 + (el_deg.1 - el_deg.0) * k as f64 / (rings - 1) as f64).to_radians()
+impl MovingPolygon {
+    /// Edges at time `t` (s).
+    pub fn edges_at(&self, t: f64) -> Vec<TrueEdge> {
+        let n = self.vertices.len();
+        let p = |i: usize| {
+            let v = self.vertices[i % n];
+            [v[0] + self.velocity[0] * t, v[1] + self.velocity[1] * t]
+        };
+        (0..n)
+            .map(|i| TrueEdge {
+                a: p(i),
+                b: p(i + 1),
             })
-            .collect();
-        let n_az = ((az_deg.1 - az_deg.0) / az_step_deg).round() as usize + 1;
-        let azimuths = (0..n_az)
-            .map(|k| (az_deg.0 + az_step_deg * k as f64).to_radians())
-            .collect();
-        ScanPattern {
-            elevations,
-            azimuths,
-            max_range: 80.0,
-        }
-    }
-
-    /// A 64-ring pattern (HDL-64-like elevations −24.9° … +2°) over ±40° azimuth (the part of
-    /// the sweep that holds the scene) at 0.2°.
-    pub fn hdl64_front() -> Self {
-        Self::spinning(64, (-24.9, 2.0), (-40.0, 40.0), 0.2)
+            .collect()
     }
 }
 
-/// Distance along the unit ray `d` from the origin to the surface, and the face hit.
-fn intersect(surface: &Surface, d: &Vector3<f64>) -> Option<(f64, Option<usize>)> {
-    match surface {
-        Surface::Plane { normal, d: off } => {
-            let denom = normal.dot(d);
-            if denom.abs() < 1e-12 {
-                return None;
-            }
-            let t = -off / denom;
-            (t > 0.0).then_some((t, None))
+/// Noise of the generator.
+#[derive(Clone, Copy, Debug)]
+pub struct Noise {
+    /// σ of the spatial jitter of an edge crossing (px).
+    pub jitter_px: f64,
+    /// Background events per pixel per second.
+    pub background_rate: f64,
+    /// Probability that a crossing fires a second event.
+    pub double_prob: f64,
+}
+
+impl Noise {
+    pub fn default_level() -> Self {
+        Noise {
+            jitter_px: 0.25,
+            background_rate: 0.5,
+            double_prob: 0.5,
         }
-        Surface::Cuboid { pose, size } => {
-            let o = pose.inverse_act(&Vector3::zeros());
-            let dir = pose.rotation().inverse().act(d);
-            let (mut t_in, mut t_out, mut face) = (f64::NEG_INFINITY, f64::INFINITY, 0usize);
-            for a in 0..3 {
-                let h = 0.5 * size[a];
-                if dir[a].abs() < 1e-15 {
-                    if o[a].abs() > h {
-                        return None;
-                    }
-                    continue;
-                }
-                let (t1, t2) = ((-h - o[a]) / dir[a], (h - o[a]) / dir[a]);
-                let (lo, hi) = if t1 < t2 { (t1, t2) } else { (t2, t1) };
-                if lo > t_in {
-                    t_in = lo;
-                    // entering through the face whose outward normal opposes the ray
-                    face = 2 * a + usize::from(dir[a] < 0.0);
-                }
-                t_out = t_out.min(hi);
-            }
-            (t_in <= t_out && t_in > 0.0).then_some((t_in, Some(face)))
+    }
+    pub fn scaled(self, k: f64) -> Self {
+        Noise {
+            jitter_px: self.jitter_px * k,
+            background_rate: self.background_rate * k,
+            double_prob: self.double_prob,
         }
     }
 }
 
-/// Casts every ray of `pattern` into `scene`; the nearest hit gets range noise `sigma_m`.
-/// Returns the cloud (with `ring` set and unit `intensity`) and each point's label.
-pub fn cast(
-    scene: &[Surface],
-    pattern: &ScanPattern,
-    sigma_m: f64,
+/// Events of `polygons` over `[0, duration_s]` on a `width × height` sensor, time-sorted,
+/// timestamps in ns starting at `t0_ns`. Each pixel fires when an edge crosses its centre.
+pub fn generate(
+    polygons: &[MovingPolygon],
+    width: u32,
+    height: u32,
+    duration_s: f64,
+    t0_ns: i64,
+    noise: Noise,
     seed: u64,
-) -> (PointCloud, Vec<Label>) {
-    let mut rng = SplitMix64(seed);
-    let mut cloud = PointCloud::with_capacity(pattern.elevations.len() * pattern.azimuths.len());
-    let mut rings = vec![];
-    let mut labels = vec![];
-    for (ring, el) in pattern.elevations.iter().enumerate() {
-        for az in &pattern.azimuths {
-            let d = Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
-            let mut best: Option<(f64, Label)> = None;
-            for (s, surface) in scene.iter().enumerate() {
-                if let Some((t, face)) = intersect(surface, &d) {
-                    if t < pattern.max_range && best.is_none_or(|(b, _)| t < b) {
-                        best = Some((t, Label { surface: s, face }));
+) -> EventChunk {
+    let mut rng = Rng::new(seed);
+    let mut ev: Vec<(i64, u16, u16, bool)> = Vec::new();
+    for poly in polygons {
+        for (ei, e0) in poly.edges_at(0.0).iter().enumerate() {
+            let d = [e0.b[0] - e0.a[0], e0.b[1] - e0.a[1]];
+            let len = d[0].hypot(d[1]);
+            let u = [d[0] / len, d[1] / len];
+            let n = [-u[1], u[0]];
+            let nv = n[0] * poly.velocity[0] + n[1] * poly.velocity[1];
+            if nv.abs() < 1e-6 {
+                continue;
+            }
+            let e1 = poly.edges_at(duration_s)[ei];
+            let xs = [e0.a[0], e0.b[0], e1.a[0], e1.b[0]];
+            let ys = [e0.a[1], e0.b[1], e1.a[1], e1.b[1]];
+            let min = |v: &[f64; 4]| v.iter().copied().fold(f64::INFINITY, f64::min);
+            let max = |v: &[f64; 4]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let x0 = (min(&xs).floor() as i64 - 2).max(0);
+            let x1 = (max(&xs).ceil() as i64 + 2).min(width as i64 - 1);
+            let y0 = (min(&ys).floor() as i64 - 2).max(0);
+            let y1 = (max(&ys).ceil() as i64 + 2).min(height as i64 - 1);
+            let pol = nv > 0.0;
+            for py in y0..=y1 {
+                for px in x0..=x1 {
+                    let rel = [px as f64 - e0.a[0], py as f64 - e0.a[1]];
+                    let fires = 1 + (rng.f64() < noise.double_prob) as usize;
+                    for _ in 0..fires {
+                        let d0 = rel[0] * n[0] + rel[1] * n[1] + noise.jitter_px * rng.normal();
+                        let tc = d0 / nv;
+                        if !(0.0..duration_s).contains(&tc) {
+                            continue;
+                        }
+                        let s = rel[0] * u[0] + rel[1] * u[1]
+                            - (poly.velocity[0] * u[0] + poly.velocity[1] * u[1]) * tc;
+                        if !(0.0..=len).contains(&s) {
+                            continue;
+                        }
+                        ev.push((t0_ns + (tc * 1e9) as i64, px as u16, py as u16, pol));
                     }
                 }
             }
-            if let Some((t, label)) = best {
-                let p = d * (t + sigma_m * rng.normal());
-                cloud.x.push(p.x);
-                cloud.y.push(p.y);
-                cloud.z.push(p.z);
-                rings.push(ring as u16);
-                labels.push(label);
-            }
         }
     }
-    cloud.width = cloud.x.len() as u32;
-    cloud.intensity = Some(vec![1.0; cloud.x.len()]);
-    cloud.ring = Some(rings);
-    (cloud, labels)
+    let n_bg = (noise.background_rate * width as f64 * height as f64 * duration_s) as usize;
+    for _ in 0..n_bg {
+        let x = (rng.f64() * width as f64) as u16;
+        let y = (rng.f64() * height as f64) as u16;
+        let t = t0_ns + (rng.f64() * duration_s * 1e9) as i64;
+        ev.push((t, x, y, rng.f64() < 0.5));
+    }
+    ev.sort_unstable();
+    let mut c = EventChunk::with_capacity(ev.len());
+    for (t, x, y, p) in ev {
+        c.push(x, y, t, p);
+    }
+    c
 }
 
-/// The target box's size, metres.
-pub const TARGET_SIZE: [f64; 3] = [0.6, 0.4, 0.3];
-/// Floor height below the lidar, metres.
-pub const FLOOR_Z: f64 = -1.2;
-
-/// Floor, two walls and clutter boxes of other sizes (one shares two of the target's side
-/// lengths), in the lidar frame; the target is appended by [`scene_with_target`].
-pub fn clutter_scene() -> Vec<Surface> {
-    let on_floor = |x: f64, y: f64, yaw_deg: f64, size: [f64; 3]| Surface::Cuboid {
-        pose: SE3::from_xyz_rpy_deg([x, y, FLOOR_Z + 0.5 * size[2]], [0.0, 0.0, yaw_deg]),
-        size,
-    };
+/// A scene of two polygons (a rectangle and a triangle) on an EVK4-sized sensor: 7 edges,
+/// 60–400 px long, moving a few tens of pixels during 50 ms.
+pub fn evk4_scene() -> Vec<MovingPolygon> {
     vec![
-        Surface::Plane {
-            normal: Vector3::z(),
-            d: -FLOOR_Z,
+        MovingPolygon {
+            vertices: vec![
+                [200.0, 150.0],
+                [600.0, 170.0],
+                [585.0, 470.0],
+                [185.0, 450.0],
+            ],
+            velocity: [420.0, 260.0],
         },
-        Surface::Plane {
-            normal: -Vector3::x(),
-            d: 8.0,
+        MovingPolygon {
+            vertices: vec![[800.0, 200.0], [1100.0, 320.0], [870.0, 560.0]],
+            velocity: [-300.0, 380.0],
         },
-        Surface::Plane {
-            normal: Vector3::y(),
-            d: 5.0,
-        },
-        on_floor(4.5, 2.2, 20.0, [1.0, 0.8, 0.5]),
-        on_floor(2.5, -1.8, -35.0, [0.25, 0.25, 0.25]),
-        on_floor(5.5, -2.8, 10.0, [0.6, 0.6, 0.3]),
-        on_floor(6.5, 0.8, 45.0, [1.2, 0.5, 1.5]),
     ]
 }
 
-/// Index of the target in [`scene_with_target`]'s list.
-pub const TARGET: usize = 7;
-
-/// The clutter scene plus the target box at `T_lidar_target`.
-pub fn scene_with_target(t_lidar_target: &SE3) -> Vec<Surface> {
-    let mut s = clutter_scene();
-    s.push(Surface::Cuboid {
-        pose: *t_lidar_target,
-        size: TARGET_SIZE,
-    });
-    s
+/// Comparison of detected lines against true edges at one time.
+#[derive(Debug)]
+pub struct Score {
+    pub true_edges: usize,
+    pub matched_edges: usize,
+    pub detections: usize,
+    pub correct_detections: usize,
+    /// RMS over matched edges of the perpendicular distance, sampled along the true segment.
+    pub rms_px: f64,
+    /// Largest angle error over matched edges (deg).
+    pub max_angle_deg: f64,
+    /// Largest per-edge RMS distance (px).
+    pub max_edge_rms_px: f64,
 }
 
-/// Target poses in the lidar frame: 3–4.5 m ahead, on a stand above the floor, turned so that
-/// two or three faces are visible.
-pub fn target_poses() -> Vec<SE3> {
-    vec![
-        SE3::from_xyz_rpy_deg([3.0, 0.3, -0.4], [0.0, 0.0, 35.0]),
-        SE3::from_xyz_rpy_deg([3.5, -0.6, -0.2], [10.0, -15.0, -30.0]),
-        SE3::from_xyz_rpy_deg([4.2, 0.9, -0.5], [-20.0, 5.0, 60.0]),
-        SE3::from_xyz_rpy_deg([3.2, -0.1, -0.6], [30.0, 20.0, 10.0]),
-        SE3::from_xyz_rpy_deg([2.8, 1.2, -0.3], [0.0, -25.0, -50.0]),
-    ]
-}
-
-/// The plane of box face `face` (`2·axis + positive`) in the lidar frame, outward normal.
-pub fn face_plane(pose: &SE3, size: &[f64; 3], face: usize) -> (Vector3<f64>, f64) {
-    let axis = face / 2;
-    let sign = if face % 2 == 1 { 1.0 } else { -1.0 };
-    let n_t = Vector3::ith(axis, sign);
-    let n = pose.rotation().act(&n_t);
-    let centre = pose.act(&(n_t * 0.5 * size[axis]));
-    (n, -n.dot(&centre))
-}
-
-/// The 12 edges of a box as `(start, end)` in the frame `pose` maps into.
-pub fn box_edges(pose: &SE3, size: &[f64; 3]) -> Vec<(Vector3<f64>, Vector3<f64>)> {
-    let mut edges = vec![];
-    for along in 0..3 {
-        let (a, b) = ((along + 1) % 3, (along + 2) % 3);
-        for (sa, sb) in [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)] {
-            let mut p = Vector3::zeros();
-            p[a] = sa * 0.5 * size[a];
-            p[b] = sb * 0.5 * size[b];
-            let mut q = p;
-            p[along] = -0.5 * size[along];
-            q[along] = 0.5 * size[along];
-            edges.push((pose.act(&p), pose.act(&q)));
-        }
+/// Distance statistics of `line` (`a x + b y + c = 0`, normalised) to a true edge: (RMS of the
+/// perpendicular distance over 21 samples of the edge, angle error in degrees).
+pub fn edge_error(line: [f64; 3], e: &TrueEdge) -> (f64, f64) {
+    let mut s2 = 0.0;
+    for k in 0..=20 {
+        let f = k as f64 / 20.0;
+        let p = [
+            e.a[0] + f * (e.b[0] - e.a[0]),
+            e.a[1] + f * (e.b[1] - e.a[1]),
+        ];
+        s2 += (line[0] * p[0] + line[1] * p[1] + line[2]).powi(2);
     }
-    edges
-}
-
-/// Distance from `p` to the segment `(a, b)`.
-pub fn segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    let ab = b - a;
-    let s = (ab.dot(&(p - a)) / ab.norm_squared()).clamp(0.0, 1.0);
-    (p - (a + s * ab)).norm()
-}
-
-/// Range noise of the synthetic scans, metres.
-pub const SIGMA: f64 = 0.015;
-
-/// Faces, edge points and per-point labels of one scan.
-pub struct Extracted {
-    pub points: Vec<Vector3<f64>>,
-    pub labels: Vec<Label>,
-    pub faces: Vec<TargetFace>,
-    pub edges: Vec<TargetEdgePoint>,
-}
-
-/// Casts a scan of the target at `pose` with range noise `sigma` and runs the lidar feature
-/// pipeline with default options.
-pub fn extract(pose: &SE3, sigma: f64, seed: u64) -> Extracted {
-    let (cloud, labels) = cast(
-        &scene_with_target(pose),
-        &ScanPattern::hdl64_front(),
-        sigma,
-        seed,
-    );
-    let finite = finite_points(&cloud);
-    assert_eq!(
-        finite.points.len(),
-        cloud.len(),
-        "the ray caster writes finite points only"
-    );
-    let (_, segments) = segment_planes(
-        &finite.points,
-        &NormalOptions::default(),
-        &RegionGrowingOptions::default(),
+    let d = [e.b[0] - e.a[0], e.b[1] - e.a[1]];
+    let cross = (line[0] * d[0] + line[1] * d[1]) / e.length();
+    (
+        (s2 / 21.0).sqrt(),
+        cross.abs().clamp(0.0, 1.0).asin().to_degrees(),
     )
-    .expect("segmentation");
-    let shape = TargetShape::Box {
-        size_m: TARGET_SIZE,
+}
+
+/// Scores `lines` (each a normalised line at time `t`, with its segment midpoint) against the
+/// true edges at `t` longer than `min_len`. A detection matches an edge when its angle error is
+/// < 2°, its RMS distance < 2 px and its midpoint projects inside the edge.
+pub fn score(lines: &[([f64; 3], [f64; 2])], edges: &[TrueEdge], min_len: f64) -> Score {
+    let matches = |l: &([f64; 3], [f64; 2]), e: &TrueEdge| {
+        let (rms, ang) = edge_error(l.0, e);
+        let d = [e.b[0] - e.a[0], e.b[1] - e.a[1]];
+        let s = ((l.1[0] - e.a[0]) * d[0] + (l.1[1] - e.a[1]) * d[1]) / e.length().powi(2);
+        (ang < 2.0 && rms < 2.0 && (0.0..=1.0).contains(&s)).then_some((rms, ang))
     };
-    let faces = find_target_faces(
-        &finite.points,
-        &segments,
-        &shape,
-        &TargetFaceOptions::default(),
-    );
-    let opts = RingEdgeOptions::default();
-    let rings = ring_indices(&finite.points, cloud.ring.as_deref(), &opts).expect("rings");
-    let jumps = jump_edges(&finite.points, &rings, &opts);
-    let edges = target_edge_points(&finite.points, &jumps, &faces, 0.05);
-    Extracted {
-        points: finite.points,
-        labels,
-        faces,
-        edges,
+    let long: Vec<&TrueEdge> = edges.iter().filter(|e| e.length() >= min_len).collect();
+    let mut matched = 0;
+    let mut s2 = 0.0;
+    let mut max_ang: f64 = 0.0;
+    let mut max_rms: f64 = 0.0;
+    for e in &long {
+        // Best detection for this edge.
+        let best = lines
+            .iter()
+            .filter_map(|l| matches(l, e))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((rms, ang)) = best {
+            matched += 1;
+            s2 += rms * rms;
+            max_ang = max_ang.max(ang);
+            max_rms = max_rms.max(rms);
+        }
     }
+    let correct = lines
+        .iter()
+        .filter(|l| edges.iter().any(|e| matches(l, e).is_some()))
+        .count();
+    Score {
+        true_edges: long.len(),
+        matched_edges: matched,
+        detections: lines.len(),
+        correct_detections: correct,
+        rms_px: if matched > 0 {
+            (s2 / matched as f64).sqrt()
+        } else {
+            f64::NAN
+        },
+        max_angle_deg: max_ang,
+        max_edge_rms_px: max_rms,
+    }
+}
+
+/// A dense EVK4 scene for throughput: a 4×3 grid of 150×100 px rectangles moving fast
+/// (≈ 500 000 events in 50 ms with the default noise).
+pub fn dense_evk4_scene() -> Vec<MovingPolygon> {
+    let mut v = Vec::new();
+    for gy in 0..3 {
+        for gx in 0..4 {
+            let (x0, y0) = (60.0 + gx as f64 * 300.0, 60.0 + gy as f64 * 220.0);
+            v.push(MovingPolygon {
+                vertices: vec![
+                    [x0, y0],
+                    [x0 + 150.0, y0 + 8.0],
+                    [x0 + 144.0, y0 + 108.0],
+                    [x0 - 6.0, y0 + 100.0],
+                ],
+                velocity: [1500.0, 1100.0],
+            });
+        }
+    }
+    v
 }
