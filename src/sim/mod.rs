@@ -1,2 +1,25 @@
 //! The simulator: synthetic rigs with known truth, written through the `sources` writers so that
 //! simulated recordings take exactly the path real ones do.
+//!
+//! Pieces, one per file: [`texture`] and [`material`] (piecewise-constant albedo, lidar
+//! reflectivity), [`scene`] (textured rectangles, their edges, lighting, a moving target),
+//! [`raycast`] (exact ray–rectangle hits), [`trajectory`] (smooth rig and target motion),
+//! [`lidar`] with [`lidar_presets`] (spinning multi-beam lidars), [`camera_model`] (the
+//! projection interface the cameras render through), [`event_camera`] with [`event_noise`]
+//! (edge-based event rendering, sensor non-idealities), [`seeding`] (deterministic random
+//! streams) and [`truth`] (the parameters a recording was made with).
+//!
+//! Time inside the simulator is `f64` seconds from the recording start; outputs carry `i64`
+//! nanoseconds.
+
+pub mod material;
+pub mod raycast;
+pub mod scene;
+pub mod texture;
+pub mod trajectory;
+
+pub use material::Material;
+pub use raycast::Hit;
+pub use scene::{Body, Lighting, PosedScene, Scene, SceneEdge, Surface};
+pub use texture::{PaintedLine, Texture};
+pub use trajectory::{Harmonic, Motion, Segment, Trajectory, TrajectoryError};
