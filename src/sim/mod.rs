@@ -12,12 +12,17 @@
 //! Time inside the simulator is `f64` seconds from the recording start; outputs carry `i64`
 //! nanoseconds.
 
+pub mod lidar;
+pub mod lidar_presets;
 pub mod material;
 pub mod raycast;
 pub mod scene;
+pub mod seeding;
 pub mod texture;
 pub mod trajectory;
 
+pub use lidar::{LidarConfig, LidarPoint, LidarSim, LidarSweep};
+pub use lidar_presets::LidarPreset;
 pub use material::Material;
 pub use raycast::Hit;
 pub use scene::{Body, Lighting, PosedScene, Scene, SceneEdge, Surface};
