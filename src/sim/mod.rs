@@ -12,6 +12,9 @@
 //! Time inside the simulator is `f64` seconds from the recording start; outputs carry `i64`
 //! nanoseconds.
 
+pub mod camera_model;
+pub mod event_camera;
+pub mod event_noise;
 pub mod lidar;
 pub mod lidar_presets;
 pub mod material;
@@ -21,6 +24,10 @@ pub mod seeding;
 pub mod texture;
 pub mod trajectory;
 
+pub use camera_model::{CameraProjection, Pinhole};
+pub use event_camera::{
+    EventCameraConfig, EventCameraSim, EventSensorPreset, EventStats, LaserSpot,
+};
 pub use lidar::{LidarConfig, LidarPoint, LidarSim, LidarSweep};
 pub use lidar_presets::LidarPreset;
 pub use material::Material;

@@ -1,0 +1,116 @@
+//! Event-sensor noise that does not come from the scene: background activity and hot pixels.
+//!
+//! - Background activity: every pixel fires spontaneously as a Poisson process of rate
+//!   `background_rate_hz` (events per pixel per second), polarity ON or OFF with equal
+//!   probability. In a block of duration `T` the total count is Poisson(`rate · W · H · T`),
+//!   each event at a uniform pixel and time.
+//! - Hot pixels: a fixed random subset (fraction `hot_pixel_fraction`, chosen once per camera)
+//!   fires at `hot_pixel_rate_hz` each, always with the polarity drawn for that pixel.
+//!
+//! Noise events bypass the pixel's contrast memory and refractory period (they model leakage
+//! and junction noise, not brightness changes).
+
+use rand::Rng;
+use rand::seq::index::sample;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Poisson};
+
+/// An event in simulator time (seconds from the recording start).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimEvent {
+    /// Time, seconds.
+    pub t_s: f64,
+    /// Column.
+    pub x: u16,
+    /// Row.
+    pub y: u16,
+    /// `true` = ON.
+    pub polarity: bool,
+}
+
+/// A hot pixel and its fixed polarity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct HotPixel {
+    /// Column.
+    pub x: u16,
+    /// Row.
+    pub y: u16,
+    /// Polarity it fires with.
+    pub polarity: bool,
+}
+
+/// Chooses `round(fraction · W · H)` distinct hot pixels.
+pub fn choose_hot_pixels(
+    rng: &mut ChaCha8Rng,
+    resolution: [u32; 2],
+    fraction: f64,
+) -> Vec<HotPixel> {
+    let n_px = resolution[0] as usize * resolution[1] as usize;
+    let n = ((fraction.clamp(0.0, 1.0) * n_px as f64).round() as usize).min(n_px);
+    let mut idx = sample(rng, n_px, n).into_vec();
+    idx.sort_unstable();
+    idx.into_iter()
+        .map(|i| HotPixel {
+            x: (i % resolution[0] as usize) as u16,
+            y: (i / resolution[0] as usize) as u16,
+            polarity: rng.random(),
+        })
+        .collect()
+}
+
+fn poisson(rng: &mut ChaCha8Rng, mean: f64) -> u64 {
+    if mean <= 0.0 || !mean.is_finite() {
+        return 0;
+    }
+    match Poisson::new(mean) {
+        Ok(p) => p.sample(rng) as u64,
+        Err(_) => 0,
+    }
+}
+
+/// Appends the background-activity events of `[t0_s, t1_s)`.
+pub fn background_activity(
+    rng: &mut ChaCha8Rng,
+    resolution: [u32; 2],
+    rate_hz: f64,
+    t0_s: f64,
+    t1_s: f64,
+    out: &mut Vec<SimEvent>,
+) -> u64 {
+    let [w, h] = resolution;
+    let n = poisson(rng, rate_hz * w as f64 * h as f64 * (t1_s - t0_s));
+    for _ in 0..n {
+        out.push(SimEvent {
+            t_s: rng.random_range(t0_s..t1_s),
+            x: rng.random_range(0..w) as u16,
+            y: rng.random_range(0..h) as u16,
+            polarity: rng.random(),
+        });
+    }
+    n
+}
+
+/// Appends the hot-pixel events of `[t0_s, t1_s)`.
+pub fn hot_pixel_events(
+    rng: &mut ChaCha8Rng,
+    hot: &[HotPixel],
+    rate_hz: f64,
+    t0_s: f64,
+    t1_s: f64,
+    out: &mut Vec<SimEvent>,
+) -> u64 {
+    let mut total = 0;
+    for p in hot {
+        let n = poisson(rng, rate_hz * (t1_s - t0_s));
+        for _ in 0..n {
+            out.push(SimEvent {
+                t_s: rng.random_range(t0_s..t1_s),
+                x: p.x,
+                y: p.y,
+                polarity: p.polarity,
+            });
+        }
+        total += n;
+    }
+    total
+}
