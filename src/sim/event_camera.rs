@@ -68,7 +68,7 @@ use rayon::prelude::*;
 
 use super::camera_model::{CameraProjection, fov_tangents};
 use super::event_noise::{
-    HotPixel, SimEvent, background_activity, choose_hot_pixels, hot_pixel_events,
+    HotPixel, SimEvent, background_activity, choose_hot_pixels, hot_pixel_events, to_ns,
 };
 use super::lidar::LidarPoint;
 use super::scene::{PosedScene, Scene, SceneEdge};
@@ -317,6 +317,23 @@ impl EventCameraSim<'_> {
         )
     }
 
+    /// The laser spots of `points` that project into this camera's image (pose at each
+    /// spot's time; occlusion is checked later, during simulation). Filtering early keeps the
+    /// spot list small: a camera sees a few per cent of a spinning lidar's returns.
+    pub fn spots_in_view(&self, rig: &Trajectory, points: &[LidarPoint]) -> Vec<LaserSpot> {
+        let [w, h] = self.camera.resolution();
+        points
+            .iter()
+            .filter(|p| {
+                let p_cam = self.t_cam_world(rig, p.t_s) * p.hit_world;
+                self.camera.project(&p_cam.coords).is_some_and(|q| {
+                    q.x >= -0.5 && q.y >= -0.5 && q.x < w as f64 - 0.5 && q.y < h as f64 - 0.5
+                })
+            })
+            .map(LaserSpot::from)
+            .collect()
+    }
+
     /// Simulates `[0, duration_s)` and hands the events, in time order, to `sink` chunk by
     /// chunk (timestamps in nanoseconds from the recording start). `spots` are the laser spots
     /// of the rig's lidars (any order); pass `&[]` for none.
@@ -348,7 +365,8 @@ impl EventCameraSim<'_> {
         spots.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
         let fov = fov_tangents(self.camera, 0.05);
         let mut carry: Vec<SimEvent> = Vec::new();
-        let mut watermark = 0.0_f64;
+        let mut watermark = 0_i64;
+        let mut scratch: Vec<SimEvent> = Vec::new();
         let mut chunk = EventChunk::default();
         const GROUP: usize = 8;
         for g0 in (0..n_blocks).step_by(GROUP) {
@@ -365,8 +383,10 @@ impl EventCameraSim<'_> {
                     };
                     let lo = spots.partition_point(|s| s.t_s < t0);
                     let hi = spots.partition_point(|s| s.t_s < t1);
-                    self.laser_crossings(scene, rig, &spots[lo..hi], 0.5 * (t0 + t1), &mut out);
-                    out.sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.pixel.cmp(&b.pixel)));
+                    let mut laser = Vec::new();
+                    self.laser_crossings(scene, rig, &spots[lo..hi], 0.5 * (t0 + t1), &mut laser);
+                    laser.sort_unstable_by_key(crossing_order_key);
+                    let out = merge_by_time(out, laser);
                     (out, steps)
                 })
                 .collect();
@@ -391,27 +411,21 @@ impl EventCameraSim<'_> {
                     hot_pixel_events(&mut rng, &hot, c.hot_pixel_rate_hz, t0, t1, &mut events);
                 let last = b + 1 == n_blocks;
                 let emit_before = if last {
-                    f64::INFINITY
+                    i64::MAX
                 } else {
-                    t1 - HOLD_BACK_S
+                    to_ns(t1 - HOLD_BACK_S)
                 };
-                events.sort_by(|a, b| {
-                    a.t_s
-                        .total_cmp(&b.t_s)
-                        .then(a.y.cmp(&b.y))
-                        .then(a.x.cmp(&b.x))
-                        .then(a.polarity.cmp(&b.polarity))
-                });
-                let split = events.partition_point(|e| e.t_s < emit_before);
+                sort_events(&mut events, &mut scratch);
+                let split = events.partition_point(|e| e.t_ns < emit_before);
                 carry = events.split_off(split);
                 chunk.clear();
                 for e in &events {
-                    if e.t_s < 0.0 {
+                    if e.t_ns < 0 {
                         continue; // before the recording started
                     }
-                    let t = e.t_s.max(watermark);
+                    let t = e.t_ns.max(watermark);
                     watermark = t;
-                    chunk.push(e.x, e.y, (t * 1e9).round() as i64, e.polarity);
+                    chunk.push(e.x, e.y, t, e.polarity);
                 }
                 stats.emitted += chunk.len() as u64;
                 if !chunk.is_empty() {
@@ -466,7 +480,7 @@ impl EventCameraSim<'_> {
                     t += jitter.sample(&mut rng);
                 }
                 out.push(SimEvent {
-                    t_s: t,
+                    t_ns: to_ns(t),
                     x: (x.pixel % w) as u16,
                     y: (x.pixel / w) as u16,
                     polarity: on,
@@ -587,7 +601,11 @@ impl EventCameraSim<'_> {
                 }
                 m = (m * 2).min(MAX_MICRO);
             }
+            let first = out.len();
             self.rasterize(scene, rig, &pieces, &proj, t, dt, m, out);
+            // Crossing times of this macro step lie in [t, t + dt]: sorting each step's slice
+            // sorts the whole block.
+            out[first..].sort_unstable_by_key(crossing_order_key);
             steps += 1;
             t += dt;
             let grow = if motion > 0.0 {
@@ -853,6 +871,74 @@ impl EventCameraSim<'_> {
     }
 }
 
+/// Processing order of crossings: time, pixel, contrast. The input order is deterministic,
+/// so the unstable sort is too.
+fn crossing_order_key(c: &Crossing) -> u128 {
+    ((c.t_s.max(0.0).to_bits() as u128) << 64) | ((c.pixel as u128) << 32) | c.dl.to_bits() as u128
+}
+
+/// Merges two crossing lists sorted by [`crossing_order_key`].
+fn merge_by_time(a: Vec<Crossing>, b: Vec<Crossing>) -> Vec<Crossing> {
+    if b.is_empty() {
+        return a;
+    }
+    let mut out = Vec::with_capacity(a.len() + b.len());
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() && j < b.len() {
+        if crossing_order_key(&a[i]) <= crossing_order_key(&b[j]) {
+            out.push(a[i]);
+            i += 1;
+        } else {
+            out.push(b[j]);
+            j += 1;
+        }
+    }
+    out.extend_from_slice(&a[i..]);
+    out.extend_from_slice(&b[j..]);
+    out
+}
+
+/// Output order of events: time, row, column, polarity. Equal keys are equal events, so an
+/// unstable sort is deterministic.
+fn event_order_key(e: &SimEvent) -> (i64, u16, u16, bool) {
+    (e.t_ns, e.y, e.x, e.polarity)
+}
+
+/// Sorts events by [`event_order_key`]: a counting sort into ~1000-event time buckets, then
+/// a small sort per bucket (cache-friendly; the input is nearly time-ordered anyway).
+fn sort_events(events: &mut Vec<SimEvent>, scratch: &mut Vec<SimEvent>) {
+    let n = events.len();
+    if n < 4096 {
+        events.sort_unstable_by_key(event_order_key);
+        return;
+    }
+    let (lo, hi) = events.iter().fold((i64::MAX, i64::MIN), |(a, b), e| {
+        (a.min(e.t_ns), b.max(e.t_ns))
+    });
+    let buckets = n / 1024 + 1;
+    let width = ((hi - lo) as u64 / buckets as u64 + 1) as i64;
+    let bucket = |e: &SimEvent| ((e.t_ns - lo) / width) as usize;
+    let mut start = vec![0usize; buckets + 1];
+    for e in events.iter() {
+        start[bucket(e) + 1] += 1;
+    }
+    for b in 0..buckets {
+        start[b + 1] += start[b];
+    }
+    scratch.clear();
+    scratch.resize(n, events[0]);
+    let mut fill = start.clone();
+    for e in events.iter() {
+        let b = bucket(e);
+        scratch[fill[b]] = *e;
+        fill[b] += 1;
+    }
+    for b in 0..buckets {
+        scratch[start[b]..start[b + 1]].sort_unstable_by_key(event_order_key);
+    }
+    std::mem::swap(events, scratch);
+}
+
 /// A clipped scene edge cut into `n` pieces (`n + 1` points) between edge parameters `l0`
 /// and `l1`.
 #[derive(Clone, Copy, Debug)]
@@ -917,4 +1003,51 @@ fn clip_to_frustum(
         }
     }
     (l1 > l0).then_some((l0, l1))
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::Rng;
+
+    use super::*;
+
+    #[test]
+    fn bucketed_event_sort_equals_a_plain_sort() {
+        let mut rng = stream(1, Purpose::EventNoise, &[]);
+        let mut ev: Vec<SimEvent> = (0..20_000)
+            .map(|_| SimEvent {
+                t_ns: rng.random_range(-1000..50_000_000),
+                x: rng.random_range(0..4),
+                y: rng.random_range(0..4),
+                polarity: rng.random(),
+            })
+            .collect();
+        let mut expect = ev.clone();
+        expect.sort_by_key(event_order_key);
+        sort_events(&mut ev, &mut Vec::new());
+        assert_eq!(ev, expect);
+    }
+
+    #[test]
+    fn frustum_clipping() {
+        let fov = [-0.5, 0.5, -0.4, 0.4];
+        let a = Vector3::new(0.0, 0.0, 1.0);
+        assert_eq!(
+            clip_to_frustum(&a, &Vector3::new(0.0, 0.0, 2.0), fov, 0.05),
+            Some((0.0, 1.0))
+        );
+        // Half the segment leaves through x/z = 0.5.
+        let (l0, l1) =
+            clip_to_frustum(&a, &Vector3::new(1.0, 0.0, 1.0), fov, 0.05).expect("partly inside");
+        assert!(l0 == 0.0 && (l1 - 0.5).abs() < 1e-12);
+        assert!(
+            clip_to_frustum(
+                &Vector3::new(0.0, 0.0, -1.0),
+                &Vector3::new(0.0, 0.0, -2.0),
+                fov,
+                0.05
+            )
+            .is_none()
+        );
+    }
 }

@@ -15,11 +15,11 @@ use rand::seq::index::sample;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Poisson};
 
-/// An event in simulator time (seconds from the recording start).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// An event before output.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SimEvent {
-    /// Time, seconds.
-    pub t_s: f64,
+    /// Time, nanoseconds from the recording start.
+    pub t_ns: i64,
     /// Column.
     pub x: u16,
     /// Row.
@@ -58,6 +58,11 @@ pub fn choose_hot_pixels(
         .collect()
 }
 
+/// Seconds to integer nanoseconds.
+pub fn to_ns(t_s: f64) -> i64 {
+    (t_s * 1e9).round() as i64
+}
+
 fn poisson(rng: &mut ChaCha8Rng, mean: f64) -> u64 {
     if mean <= 0.0 || !mean.is_finite() {
         return 0;
@@ -81,7 +86,7 @@ pub fn background_activity(
     let n = poisson(rng, rate_hz * w as f64 * h as f64 * (t1_s - t0_s));
     for _ in 0..n {
         out.push(SimEvent {
-            t_s: rng.random_range(t0_s..t1_s),
+            t_ns: to_ns(rng.random_range(t0_s..t1_s)),
             x: rng.random_range(0..w) as u16,
             y: rng.random_range(0..h) as u16,
             polarity: rng.random(),
@@ -104,7 +109,7 @@ pub fn hot_pixel_events(
         let n = poisson(rng, rate_hz * (t1_s - t0_s));
         for _ in 0..n {
             out.push(SimEvent {
-                t_s: rng.random_range(t0_s..t1_s),
+                t_ns: to_ns(rng.random_range(t0_s..t1_s)),
                 x: p.x,
                 y: p.y,
                 polarity: p.polarity,
