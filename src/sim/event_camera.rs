@@ -27,7 +27,7 @@
 //!    passes during a micro step gives a crossing time (linear interpolation within the micro
 //!    step), a log-intensity change `ΔL = L₋ − L₊` (or its negative, by the side the pixel was
 //!    on) and the edge's normal image speed `v`.
-//! 5. **Pixel model.** Crossings are applied in time order to per-pixel state: the residual
+//! 5. **Pixel model.** Crossings are applied, in time order per pixel, to per-pixel state: the residual
 //!    `r = L − L_ref` and the time of the last event. A crossing moves `r` by `ΔL`; each time
 //!    `r` reaches `+C_on` (or `−C_off`) the pixel fires and `L_ref` moves by that threshold.
 //!    Optical blur makes the edge a smooth step: the profile is a logistic of scale
@@ -261,11 +261,17 @@ pub struct EventCameraSim<'a> {
 }
 
 /// Per-pixel memory.
-struct PixelState {
-    residual: Vec<f32>,
-    last_event_s: Vec<f64>,
-    c_on: Vec<f32>,
-    c_off: Vec<f32>,
+/// Per-pixel memory, one record per pixel so a crossing touches one cache line.
+#[derive(Clone, Copy, Debug)]
+struct Pixel {
+    /// Time of the last event, seconds.
+    last_event_s: f64,
+    /// `L − L_ref`.
+    residual: f32,
+    /// ON threshold.
+    c_on: f32,
+    /// OFF threshold.
+    c_off: f32,
 }
 
 /// Events are held back this long before emission so that offsets can reorder them.
@@ -291,7 +297,7 @@ impl EventCameraSim<'_> {
         (rig.pose(t) * self.t_rig_cam).inverse()
     }
 
-    fn init_pixels(&self) -> (PixelState, Vec<HotPixel>) {
+    fn init_pixels(&self) -> (Vec<Pixel>, Vec<HotPixel>) {
         let c = &self.config;
         let n = self.width() as usize * self.height() as usize;
         let mut rng = stream(c.seed, Purpose::PixelMismatch, &[self.index]);
@@ -307,12 +313,15 @@ impl EventCameraSim<'_> {
         let c_off = draw(c.contrast_off);
         let hot = choose_hot_pixels(&mut rng, self.camera.resolution(), c.hot_pixel_fraction);
         (
-            PixelState {
-                residual: vec![0.0; n],
-                last_event_s: vec![f64::NEG_INFINITY; n],
-                c_on,
-                c_off,
-            },
+            c_on.iter()
+                .zip(&c_off)
+                .map(|(&c_on, &c_off)| Pixel {
+                    last_event_s: f64::NEG_INFINITY,
+                    residual: 0.0,
+                    c_on,
+                    c_off,
+                })
+                .collect(),
             hot,
         )
     }
@@ -376,17 +385,20 @@ impl EventCameraSim<'_> {
                 .map(|b| {
                     let t0 = b as f64 * block_s;
                     let t1 = ((b + 1) as f64 * block_s).min(duration_s);
-                    let mut out = Vec::new();
-                    let steps = match fov {
-                        Some(fov) => self.edge_crossings(scene, rig, t0, t1, fov, &mut out),
-                        None => 0,
-                    };
                     let lo = spots.partition_point(|s| s.t_s < t0);
                     let hi = spots.partition_point(|s| s.t_s < t1);
                     let mut laser = Vec::new();
                     self.laser_crossings(scene, rig, &spots[lo..hi], 0.5 * (t0 + t1), &mut laser);
-                    laser.sort_unstable_by_key(crossing_order_key);
-                    let out = merge_by_time(out, laser);
+                    laser.sort_unstable_by_key(|c| c.t_s.max(0.0).to_bits());
+                    let mut out = Vec::new();
+                    let steps = match fov {
+                        Some(fov) => self.edge_crossings(scene, rig, t0, t1, fov, &laser, &mut out),
+                        None => {
+                            out = laser;
+                            out.sort_unstable_by_key(crossing_order_key);
+                            0
+                        }
+                    };
                     (out, steps)
                 })
                 .collect();
@@ -442,7 +454,7 @@ impl EventCameraSim<'_> {
         &self,
         block: u64,
         crossings: &[Crossing],
-        px: &mut PixelState,
+        px: &mut [Pixel],
         out: &mut Vec<SimEvent>,
         stats: &mut EventStats,
     ) {
@@ -452,15 +464,15 @@ impl EventCameraSim<'_> {
             .expect("a non-negative, finite σ is a valid normal distribution");
         let mut rng = stream(c.seed, Purpose::EventJitter, &[self.index, block]);
         for x in crossings {
-            let p = x.pixel as usize;
-            let r0 = px.residual[p] as f64;
+            let px = &mut px[x.pixel as usize];
+            let r0 = px.residual as f64;
             let dl = x.dl as f64;
             let total = r0 + dl;
             let (thr, n, on) = if dl > 0.0 {
-                let thr = px.c_on[p] as f64;
+                let thr = px.c_on as f64;
                 (thr, (total / thr).floor().max(0.0) as u64, true)
             } else {
-                let thr = px.c_off[p] as f64;
+                let thr = px.c_off as f64;
                 (thr, (-total / thr).floor().max(0.0) as u64, false)
             };
             for m in 1..=n {
@@ -471,11 +483,11 @@ impl EventCameraSim<'_> {
                 };
                 let f = ((level - r0) / dl).clamp(F_MIN, 1.0 - F_MIN);
                 let mut t = x.t_s + x.blur_s as f64 * (f / (1.0 - f)).ln();
-                if (t - px.last_event_s[p]).abs() < c.refractory_s {
+                if (t - px.last_event_s).abs() < c.refractory_s {
                     stats.refractory_suppressed += 1;
                     continue;
                 }
-                px.last_event_s[p] = t;
+                px.last_event_s = t;
                 if c.jitter_sigma_s > 0.0 {
                     t += jitter.sample(&mut rng);
                 }
@@ -496,7 +508,7 @@ impl EventCameraSim<'_> {
             } else {
                 total + n as f64 * thr
             };
-            px.residual[p] = rest as f32;
+            px.residual = rest as f32;
         }
     }
 
@@ -563,7 +575,11 @@ impl EventCameraSim<'_> {
         }
     }
 
-    /// Edge crossings in `[t0, t1)`; returns the number of macro steps.
+    /// Edge crossings in `[t0, t1)`, with the (time-sorted) `laser` crossings merged in;
+    /// returns the number of macro steps. The output is grouped by macro step in time order,
+    /// each group in [`crossing_order_key`] order (pixel, then time): per pixel, crossings are
+    /// in time order.
+    #[allow(clippy::too_many_arguments)]
     fn edge_crossings(
         &self,
         scene: &Scene,
@@ -571,8 +587,10 @@ impl EventCameraSim<'_> {
         t0: f64,
         t1: f64,
         fov: [f64; 4],
+        laser: &[Crossing],
         out: &mut Vec<Crossing>,
     ) -> u64 {
+        let mut next_laser = 0;
         let c = &self.config;
         let mut t = t0;
         let mut dt = (t1 - t0).min(1e-3);
@@ -603,8 +621,14 @@ impl EventCameraSim<'_> {
             }
             let first = out.len();
             self.rasterize(scene, rig, &pieces, &proj, t, dt, m, out);
-            // Crossing times of this macro step lie in [t, t + dt]: sorting each step's slice
-            // sorts the whole block.
+            let last_step = t + dt >= t1 - 1e-12;
+            while next_laser < laser.len() && (last_step || laser[next_laser].t_s < t + dt) {
+                out.push(laser[next_laser]);
+                next_laser += 1;
+            }
+            // Crossing times of this macro step lie in [t, t + dt], so ordering each step's
+            // slice by pixel then time orders every pixel's crossings in time, and walks the
+            // pixel memory sequentially.
             out[first..].sort_unstable_by_key(crossing_order_key);
             steps += 1;
             t += dt;
@@ -871,31 +895,10 @@ impl EventCameraSim<'_> {
     }
 }
 
-/// Processing order of crossings: time, pixel, contrast. The input order is deterministic,
-/// so the unstable sort is too.
+/// Processing order of crossings within a macro step: pixel, time, contrast. The input order
+/// is deterministic, so the unstable sort is too.
 fn crossing_order_key(c: &Crossing) -> u128 {
-    ((c.t_s.max(0.0).to_bits() as u128) << 64) | ((c.pixel as u128) << 32) | c.dl.to_bits() as u128
-}
-
-/// Merges two crossing lists sorted by [`crossing_order_key`].
-fn merge_by_time(a: Vec<Crossing>, b: Vec<Crossing>) -> Vec<Crossing> {
-    if b.is_empty() {
-        return a;
-    }
-    let mut out = Vec::with_capacity(a.len() + b.len());
-    let (mut i, mut j) = (0, 0);
-    while i < a.len() && j < b.len() {
-        if crossing_order_key(&a[i]) <= crossing_order_key(&b[j]) {
-            out.push(a[i]);
-            i += 1;
-        } else {
-            out.push(b[j]);
-            j += 1;
-        }
-    }
-    out.extend_from_slice(&a[i..]);
-    out.extend_from_slice(&b[j..]);
-    out
+    ((c.pixel as u128) << 96) | ((c.t_s.max(0.0).to_bits() as u128) << 32) | c.dl.to_bits() as u128
 }
 
 /// Output order of events: time, row, column, polarity. Equal keys are equal events, so an
