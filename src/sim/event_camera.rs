@@ -77,7 +77,8 @@ use super::trajectory::Trajectory;
 use crate::sources::EventChunk;
 
 /// Sensor settings of a simulated event camera. Defaults follow [`EventCameraConfig::default`].
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct EventCameraConfig {
     /// Mean ON threshold in log intensity (default 0.25).
     pub contrast_on: f64,

@@ -29,7 +29,8 @@ use super::seeding::{Purpose, stream};
 use super::trajectory::Trajectory;
 
 /// Settings of one simulated lidar.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LidarConfig {
     /// Beam layout and timing.
     pub preset: LidarPreset,

@@ -11,7 +11,8 @@
 //!   0.2° azimuth resolution at 10 Hz (1800 firings per revolution).
 
 /// A spinning multi-beam lidar's geometry and timing.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LidarPreset {
     /// Model name, e.g. `"ouster-os1-64"`.
     pub name: String,

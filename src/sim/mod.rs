@@ -18,11 +18,13 @@ pub mod event_noise;
 pub mod lidar;
 pub mod lidar_presets;
 pub mod material;
+pub mod pose_serde;
 pub mod raycast;
 pub mod scene;
 pub mod seeding;
 pub mod texture;
 pub mod trajectory;
+pub mod truth;
 
 pub use camera_model::{CameraProjection, Pinhole};
 pub use event_camera::{
@@ -35,3 +37,4 @@ pub use raycast::Hit;
 pub use scene::{Body, Lighting, PosedScene, Scene, SceneEdge, Surface};
 pub use texture::{PaintedLine, Texture};
 pub use trajectory::{Harmonic, Motion, Segment, Trajectory, TrajectoryError};
+pub use truth::{CameraTruth, SensorKind, SensorTruth, Truth, TruthError};

@@ -14,9 +14,11 @@
 //! Time is `f64` seconds from the recording start inside the simulator.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
 
 /// One sinusoid `amplitude · sin(2π · frequency_hz · τ + phase_rad)`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Harmonic {
     /// Amplitude (metres for translation, radians for rotation).
     pub amplitude: f64,
@@ -33,7 +35,8 @@ impl Harmonic {
 }
 
 /// How the pose moves within a segment.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum Motion {
     /// At rest at the segment's base pose.
     Static,
@@ -49,21 +52,25 @@ pub enum Motion {
 }
 
 /// One time segment of a trajectory.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Segment {
     /// Start time, seconds.
     pub start_s: f64,
     /// End time, seconds (> `start_s`).
     pub end_s: f64,
     /// `T_world_base`.
+    #[serde(with = "super::pose_serde")]
     pub base: Isometry3<f64>,
     /// Motion about the base.
     pub motion: Motion,
 }
 
 /// A piecewise trajectory `T_world_x(t)`; before the first segment and after the last the pose
-/// is held at the nearest segment's value.
-#[derive(Clone, Debug, PartialEq)]
+/// is held at the nearest segment's value. Serialised as its list of segments (validated
+/// when read back).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "Vec<Segment>", into = "Vec<Segment>")]
 pub struct Trajectory {
     segments: Vec<Segment>,
 }
@@ -88,6 +95,19 @@ pub enum TrajectoryError {
         /// Where it should have started.
         expected_start_s: f64,
     },
+}
+
+impl TryFrom<Vec<Segment>> for Trajectory {
+    type Error = TrajectoryError;
+    fn try_from(segments: Vec<Segment>) -> Result<Self, TrajectoryError> {
+        Trajectory::new(segments)
+    }
+}
+
+impl From<Trajectory> for Vec<Segment> {
+    fn from(t: Trajectory) -> Self {
+        t.segments
+    }
 }
 
 impl Trajectory {
