@@ -7,7 +7,7 @@ use nalgebra::{
 use rigcal::sim::camera_model::CameraProjection;
 use rigcal::sim::{
     Body, EventCameraConfig, EventCameraSim, EventStats, Harmonic, LaserSpot, Material, Motion,
-    Pinhole, Scene, Segment, Surface, Texture, Trajectory,
+    Pinhole, RigCamera, Scene, Segment, Surface, Texture, Trajectory,
 };
 
 /// Camera looking along world +x (camera z = world x, camera x = world −y, camera y = world −z).
@@ -246,6 +246,71 @@ fn events_lie_on_projected_edges_of_the_demo_room() {
         far == 0,
         "{far} of {checked} events farther than {} px from every edge",
         blur + 0.1
+    );
+}
+
+#[test]
+fn events_follow_lens_distortion() {
+    // Strong barrel distortion: straight edges image as curves; events must follow the curves.
+    let params = [250.0, 250.0, 172.5, 129.5, -0.3, 0.08, 0.0, 0.0, 0.0];
+    let cam = RigCamera::from_kalibr("pinhole-radtan", &params, [346, 260]).expect("valid model");
+    let scene = Scene::demo_room();
+    let base = look_along_x(Vector3::new(-0.5, 0.0, 1.05));
+    let rig = Trajectory::calibration_sweep(base, 0.0, 6.0, 0.4, 0.5);
+    let t0 = 2.0;
+    let sim_rig = Trajectory::new(
+        rig.segments()
+            .iter()
+            .map(|s| Segment {
+                start_s: s.start_s - t0,
+                end_s: s.end_s - t0,
+                ..s.clone()
+            })
+            .collect(),
+    )
+    .expect("shifted segments stay contiguous");
+    let (ev, stats) = run(&cam, ideal(0.2), &scene, &sim_rig, 0.05, &[]);
+    assert!(ev.t.len() > 1000, "{stats:?}");
+    let blur = 0.5 * 3f64.sqrt() / std::f64::consts::PI * 99f64.ln();
+    let (mut far, mut checked) = (0, 0);
+    for i in (0..ev.t.len()).step_by(41) {
+        let t = ev.t[i] as f64 * 1e-9;
+        let t_cam_world = sim_rig.pose(t).inverse();
+        let t_cam_target = t_cam_world * scene.body_pose(Body::Target, t);
+        let q = Vector2::new(ev.x[i] as f64, ev.y[i] as f64);
+        let mut best = f64::INFINITY;
+        for e in scene.edges() {
+            let iso = if e.body == Body::World {
+                t_cam_world
+            } else {
+                t_cam_target
+            };
+            let (a, b) = (iso * e.a, iso * e.b);
+            // Sample the curved image of the segment densely near the event.
+            let mut prev: Option<Vector2<f64>> = None;
+            for k in 0..=300 {
+                let p = a + (b - a) * (k as f64 / 300.0);
+                let u = if p.z > 0.05 {
+                    cam.project(&p.coords)
+                } else {
+                    None
+                };
+                if let (Some(u), Some(v)) = (u, prev) {
+                    let d = u - v;
+                    let s = ((q - v).dot(&d) / d.norm_squared().max(1e-12)).clamp(0.0, 1.0);
+                    best = best.min((v + d * s - q).norm());
+                }
+                prev = u;
+            }
+        }
+        checked += 1;
+        if best > blur + 0.15 {
+            far += 1;
+        }
+    }
+    assert!(
+        far == 0,
+        "{far} of {checked} events off the distorted edges"
     );
 }
 

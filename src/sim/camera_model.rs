@@ -2,14 +2,16 @@
 //!
 //! The simulator only needs two operations of a camera model: project a camera-frame point to
 //! a distorted pixel, and turn a pixel back into a viewing ray. `geometry::camera` owns the
-//! production models (pinhole-radtan, pinhole-equi with their Jacobians); they implement this
-//! trait so the simulator renders through exactly the model the rig file names. [`Pinhole`]
-//! (no distortion) is here for tests and for rigs with `pinhole-none`.
+//! production models (pinhole-radtan, pinhole-equi, pinhole-none); [`RigCamera`] wraps any of
+//! them with its resolution, so the simulator renders through exactly the model the rig file
+//! names. [`Pinhole`] (no distortion) is a minimal stand-alone implementation for tests.
 //!
 //! Camera frame: x right, y down, z forward. Pixels follow OpenCV (centre of the top-left pixel
 //! at (0, 0)).
 
 use nalgebra::{Vector2, Vector3};
+
+use crate::geometry::camera::{Camera, CameraError, CameraModel};
 
 /// Project / unproject, as used by the simulator.
 pub trait CameraProjection: Send + Sync {
@@ -74,6 +76,43 @@ impl CameraProjection for Pinhole {
     }
 }
 
+/// A production camera model (`geometry::camera`) with its image size.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RigCamera {
+    /// The model and its intrinsics.
+    pub model: Camera,
+    /// `[width, height]`.
+    pub resolution: [u32; 2],
+}
+
+impl RigCamera {
+    /// From a Kalibr model name and `[fx, fy, cx, cy, distortion…]`.
+    pub fn from_kalibr(
+        model: &str,
+        params: &[f64],
+        resolution: [u32; 2],
+    ) -> Result<Self, CameraError> {
+        Ok(RigCamera {
+            model: Camera::from_kalibr(model, params)?,
+            resolution,
+        })
+    }
+}
+
+impl CameraProjection for RigCamera {
+    fn resolution(&self) -> [u32; 2] {
+        self.resolution
+    }
+
+    fn project(&self, p_cam: &Vector3<f64>) -> Option<Vector2<f64>> {
+        self.model.project(p_cam)
+    }
+
+    fn unproject(&self, px: &Vector2<f64>) -> Option<Vector3<f64>> {
+        self.model.unproject(px).ok()
+    }
+}
+
 /// The field of view as bounds on `x/z` and `y/z`: `[x_min, x_max, y_min, y_max]`, found by
 /// unprojecting points along the image border (valid for any model whose border rays bound
 /// its image), widened by `margin` (a fraction of the range).
@@ -122,5 +161,23 @@ mod tests {
         let f = fov_tangents(&c, 0.0).expect("valid border");
         assert!((f[1] - 320.0 / 500.0).abs() < 1e-12 && (f[2] + 240.0 / 500.0).abs() < 1e-12);
         assert!(c.project(&Vector3::new(0.0, 0.0, -1.0)).is_none());
+    }
+
+    #[test]
+    fn rig_camera_delegates_to_the_geometry_model() {
+        let params = [400.0, 410.0, 160.0, 120.0, -0.2, 0.05, 0.001, -0.001, 0.0];
+        let c = RigCamera::from_kalibr("pinhole-radtan", &params, [320, 240]).expect("valid");
+        let p = Vector3::new(0.3, -0.2, 1.0);
+        let px = c.project(&p).expect("in front");
+        // Barrel distortion pulls the point towards the centre.
+        assert!((px.x - 160.0) < 400.0 * 0.3);
+        let r = c.unproject(&px).expect("invertible here");
+        assert!((r / r.z - p).norm() < 1e-9);
+        let f = fov_tangents(&c, 0.0).expect("valid border");
+        assert!(
+            f[1] > 160.0 / 400.0,
+            "barrel distortion widens the view: {f:?}"
+        );
+        assert!(RigCamera::from_kalibr("pinhole-radtan", &params[..4], [320, 240]).is_err());
     }
 }

@@ -26,7 +26,7 @@ pub mod texture;
 pub mod trajectory;
 pub mod truth;
 
-pub use camera_model::{CameraProjection, Pinhole};
+pub use camera_model::{CameraProjection, Pinhole, RigCamera};
 pub use event_camera::{
     EventCameraConfig, EventCameraSim, EventSensorPreset, EventStats, LaserSpot,
 };
