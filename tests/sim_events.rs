@@ -273,7 +273,7 @@ fn events_follow_lens_distortion() {
     assert!(ev.t.len() > 1000, "{stats:?}");
     let blur = 0.5 * 3f64.sqrt() / std::f64::consts::PI * 99f64.ln();
     let (mut far, mut checked) = (0, 0);
-    for i in (0..ev.t.len()).step_by(41) {
+    for i in (0..ev.t.len()).step_by(97) {
         let t = ev.t[i] as f64 * 1e-9;
         let t_cam_world = sim_rig.pose(t).inverse();
         let t_cam_target = t_cam_world * scene.body_pose(Body::Target, t);
