@@ -15,6 +15,7 @@
 pub mod camera_model;
 pub mod event_camera;
 pub mod event_noise;
+pub mod frame_camera;
 pub mod lidar;
 pub mod lidar_presets;
 pub mod material;
@@ -31,6 +32,7 @@ pub use camera_model::{CameraProjection, Pinhole, RigCamera};
 pub use event_camera::{
     EventCameraConfig, EventCameraSim, EventSensorPreset, EventStats, LaserSpot,
 };
+pub use frame_camera::{FrameCameraConfig, FrameCameraSim, GrayImage};
 pub use lidar::{LidarConfig, LidarPoint, LidarSim, LidarSweep};
 pub use lidar_presets::LidarPreset;
 pub use material::Material;
