@@ -7,7 +7,9 @@
 //! - `<lidar>/sweep_NNNNNN.pcd`: one binary PCD per revolution with `x y z intensity
 //!   reflectivity ring t` (`t` in ns from the recording start; points in the lidar frame at
 //!   their firing time);
-//! - `truth.toml`: the [`Truth`] (every parameter the simulation used).
+//! - `truth.toml`: the [`Truth`] (every parameter the simulation used);
+//! - `truth.calib.toml`: the truth as a calibrated rig file (`report::CalibFile`,
+//!   `provenance.truth = true`), for `rigcal diff result.calib.toml truth.calib.toml`.
 //!
 //! The lidars run first (in parallel over revolutions, in batches so clouds never all sit in
 //! memory); the laser spots each camera can see are kept and fed to the event cameras, which
@@ -401,9 +403,20 @@ impl Recording {
             .map(|c| c.name.clone())
             .zip(stats)
             .collect();
+        let truth = self.truth();
         let truth_path = dir.join("truth.toml");
-        self.truth().write(&truth_path)?;
+        truth.write(&truth_path)?;
         summary.files.push(truth_path);
+        let calib = truth.to_calib_file("simulated", "")?;
+        let calib_path = dir.join("truth.calib.toml");
+        let text = calib
+            .to_toml_string()
+            .map_err(|e| super::truth::TruthError::Serialize(e.to_string()))?;
+        std::fs::write(&calib_path, text).map_err(|source| RecordingError::Io {
+            path: calib_path.clone(),
+            source,
+        })?;
+        summary.files.push(calib_path);
         Ok(summary)
     }
 }

@@ -22,6 +22,12 @@ use serde::{Deserialize, Serialize};
 use super::event_camera::EventCameraConfig;
 use super::lidar::LidarConfig;
 use super::trajectory::Trajectory;
+use crate::geometry::SE3;
+use crate::report::calib_file::{
+    CalibFile, CameraCalib, CameraKind, Extrinsic, INTRINSIC_NAMES, LidarCalib, Provenance,
+    distortion_names,
+};
+use crate::report::named_values::NamedValues;
 
 /// Version of the truth file format.
 pub const TRUTH_VERSION: u32 = 1;
@@ -144,6 +150,74 @@ impl Truth {
         Some(self.sensor(a)?.t_ref_sensor.inverse() * self.sensor(b)?.t_ref_sensor)
     }
 
+    /// The truth as a calibrated rig file (`report::CalibFile`, the format `rigcal solve`
+    /// writes, with `provenance.truth = true` and no σ), so `rigcal diff` compares a result
+    /// with its truth directly. `rig` names the rig; `rig_file` is recorded in provenance.
+    pub fn to_calib_file(&self, rig: &str, rig_file: &str) -> Result<CalibFile, TruthError> {
+        let mut calib = CalibFile::new(
+            rig,
+            &self.reference,
+            Provenance {
+                rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
+                rig_file: rig_file.to_string(),
+                rig_sha256: String::new(),
+                truth: true,
+                inputs: Vec::new(),
+                captures: Vec::new(),
+            },
+        );
+        for s in &self.sensors {
+            let extrinsic = Extrinsic::from_pose(&SE3::from_isometry(&s.t_ref_sensor), None);
+            match (s.kind, &s.camera) {
+                (SensorKind::EventCamera | SensorKind::FrameCamera, Some(c)) => {
+                    let names = distortion_names(&c.model).ok_or_else(|| {
+                        TruthError::Serialize(format!(
+                            "sensor `{}`: unknown camera model `{}`",
+                            s.name, c.model
+                        ))
+                    })?;
+                    if c.intrinsics.len() != 4 + names.len() {
+                        return Err(TruthError::Serialize(format!(
+                            "sensor `{}`: {} needs {} intrinsics, got {}",
+                            s.name,
+                            c.model,
+                            4 + names.len(),
+                            c.intrinsics.len()
+                        )));
+                    }
+                    calib.cameras.push(CameraCalib {
+                        name: s.name.clone(),
+                        kind: if s.kind == SensorKind::EventCamera {
+                            CameraKind::Event
+                        } else {
+                            CameraKind::Frame
+                        },
+                        model: c.model.clone(),
+                        resolution: c.resolution,
+                        topic: None,
+                        intrinsics: NamedValues::from_pairs(&INTRINSIC_NAMES, &c.intrinsics[..4]),
+                        intrinsics_sigma: None,
+                        distortion: NamedValues::from_pairs(names, &c.intrinsics[4..]),
+                        distortion_sigma: None,
+                        extrinsic,
+                    });
+                }
+                (SensorKind::Lidar, _) => calib.lidars.push(LidarCalib {
+                    name: s.name.clone(),
+                    topic: None,
+                    extrinsic,
+                }),
+                _ => {
+                    return Err(TruthError::Serialize(format!(
+                        "camera `{}` has no camera model",
+                        s.name
+                    )));
+                }
+            }
+        }
+        Ok(calib)
+    }
+
     /// The TOML text.
     pub fn to_toml(&self) -> Result<String, TruthError> {
         toml::to_string(self).map_err(|e| TruthError::Serialize(e.to_string()))
@@ -255,6 +329,24 @@ mod tests {
         }
         let text = std::fs::read_to_string(&path).expect("readable");
         assert!(text.contains("[[sensor]]") && text.contains("T_ref_sensor"));
+    }
+
+    #[test]
+    fn truth_as_calib_file_carries_the_parameters() {
+        let t = sample();
+        let c = t.to_calib_file("demo", "demo.toml").expect("convertible");
+        assert!(c.provenance.truth);
+        let text = c.to_toml_string().expect("serialisable");
+        let back = CalibFile::from_toml_str(&text, "truth.calib.toml").expect("valid calib file");
+        let cam = back.camera("evk4_left").expect("present");
+        assert_eq!(cam.model, "pinhole-none");
+        let lidar = back
+            .extrinsic("os1")
+            .and_then(|e| e.pose())
+            .expect("lidar extrinsic");
+        let want = t.sensor("os1").expect("present").t_ref_sensor;
+        let d = lidar.to_isometry().inverse() * want;
+        assert!(d.translation.vector.norm() < 1e-9 && d.rotation.angle() < 1e-9);
     }
 
     #[test]
