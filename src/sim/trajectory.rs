@@ -195,7 +195,9 @@ impl Trajectory {
     /// sweep_s)` sweeping about `base` (±`lateral_m` sideways, ±`depth_m` in depth, about
     /// ±0.2 rad in every rotation axis), then `static_s` at rest again.
     ///
-    /// The base frame is a camera-like frame (z forward, x right, y down).
+    /// The base frame is a camera-like frame (z forward, x right, y down). Sweeps shorter
+    /// than 4 s scale every amplitude by `sweep_s / 4` so short recordings keep realistic
+    /// speeds.
     pub fn calibration_sweep(
         base: Isometry3<f64>,
         static_s: f64,
@@ -203,8 +205,9 @@ impl Trajectory {
         lateral_m: f64,
         depth_m: f64,
     ) -> Self {
+        let scale = (sweep_s / 4.0).clamp(0.0, 1.0);
         let h = |a: f64, f: f64, p: f64| Harmonic {
-            amplitude: a,
+            amplitude: a * scale,
             frequency_hz: f,
             phase_rad: p,
         };
