@@ -3,8 +3,16 @@
 
 pub mod factor;
 pub mod key;
+pub mod loss;
+pub mod noise;
+pub mod prior;
+pub mod problem;
 pub mod values;
 
 pub use factor::{Factor, FactorError};
 pub use key::Key;
+pub use loss::{Corrector, Loss, LossError};
+pub use noise::{NoiseError, NoiseModel};
+pub use prior::Prior;
+pub use problem::{Problem, ProblemError, ResidualBlock};
 pub use values::{Values, ValuesError};
