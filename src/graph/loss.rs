@@ -157,7 +157,7 @@ mod tests {
 
     /// Central-difference check of ρ′ and ρ″ (Ceres' loss_function_test does the same).
     fn check_derivatives(loss: Loss) {
-        for &s in &[0.01, 0.3, 0.9, 1.7, 4.0, 25.0, 400.0] {
+        for &s in &[0.01f64, 0.3, 0.9, 1.7, 4.0, 25.0, 400.0] {
             let h = 1e-5 * s.max(1e-3);
             let [_, d1, d2] = loss.evaluate(s);
             let fd1 = (loss.evaluate(s + h)[0] - loss.evaluate(s - h)[0]) / (2.0 * h);
