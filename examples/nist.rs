@@ -1,0 +1,67 @@
+//! Solves the 27 NIST StRD nonlinear regression problems from both official starting points
+//! and prints, per problem and start, the log relative error (LRE: correct significant
+//! digits of the worst parameter) against the certified values.
+//!
+//! Derivatives are exact (forward-mode dual numbers per model). Run with
+//! `RIGCAL_DATA=/work/shared/data cargo run --release --example nist`.
+
+#[path = "../tests/common/nist.rs"]
+mod nist;
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let Some(dir) = rigcal::testing::data_dir() else {
+        eprintln!("nist: no reference data (set RIGCAL_DATA)");
+        return ExitCode::from(2);
+    };
+    let mut paths: Vec<_> = match std::fs::read_dir(dir.join("nist")) {
+        Ok(rd) => rd
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "dat"))
+            .collect(),
+        Err(e) => {
+            eprintln!("nist: {}: {e}", dir.join("nist").display());
+            return ExitCode::from(2);
+        }
+    };
+    paths.sort();
+    let options = nist::nist_options();
+    let mut good = 0;
+    let mut total = 0;
+    println!(
+        "{:<10} {:>5} {:>6} {:>6} {:>14}  termination",
+        "problem", "start", "LRE", "iters", "final cost"
+    );
+    for path in &paths {
+        let data = match nist::parse(path) {
+            Ok(d) => d,
+            Err(e) => {
+                eprintln!("nist: {e}");
+                return ExitCode::from(2);
+            }
+        };
+        for start in 0..2 {
+            total += 1;
+            match nist::solve_dataset(&data, start, &options) {
+                Ok((lre, _, summary)) => {
+                    if lre >= 4.0 {
+                        good += 1;
+                    }
+                    println!(
+                        "{:<10} {:>5} {:>6.1} {:>6} {:>14.8e}  {}",
+                        data.name,
+                        start + 1,
+                        lre,
+                        summary.iterations.len() - 1,
+                        summary.final_cost,
+                        summary.termination
+                    );
+                }
+                Err(e) => println!("{:<10} {:>5} error: {e}", data.name, start + 1),
+            }
+        }
+    }
+    println!("nist: {good}/{total} with LRE >= 4");
+    ExitCode::SUCCESS
+}
