@@ -3,7 +3,7 @@
 //! start with rigcal's Levenberg–Marquardt and scores it by the log relative error (LRE).
 //!
 //! Test-only: shared by `tests/nist.rs` and `examples/nist.rs` (`#[path]` include).
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 use std::path::Path;
