@@ -142,6 +142,7 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary, 
         num_residuals: problem.num_residuals(),
         linear_solver: solver.name(),
         num_threads: options.num_threads.max(1),
+        num_symbolic_analyses: 0,
         residual_evaluation_time: Duration::ZERO,
         jacobian_evaluation_time: Duration::ZERO,
         linear_solver_time: Duration::ZERO,
@@ -325,6 +326,7 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary, 
         }
     };
     summary.termination = termination;
+    summary.num_symbolic_analyses = solver.symbolic_analyses;
     summary.final_cost = cost;
     *problem.values_mut() = values;
     summary.residual_evaluation_time = res_time;

@@ -15,3 +15,6 @@ pub mod covariance;
 pub use covariance::{Covariance, CovarianceError, CovarianceOptions, covariance};
 pub mod observability;
 pub use observability::{Direction, Observability, ObservabilityOptions, observability};
+
+#[cfg(test)]
+mod tests;

@@ -132,6 +132,8 @@ pub struct Summary {
     pub linear_solver: &'static str,
     /// Threads used for evaluation.
     pub num_threads: usize,
+    /// Symbolic analyses of the sparse reduced system (1 when the cache works; 0 for dense).
+    pub num_symbolic_analyses: usize,
     /// Time evaluating residuals only (candidate points).
     pub residual_evaluation_time: Duration,
     /// Time evaluating residuals with Jacobians.
@@ -188,6 +190,11 @@ impl Summary {
         let _ = writeln!(s, "{:<32}{:>12}", "Residuals", self.num_residuals);
         let _ = writeln!(s, "{:<32}{:>12}", "Linear solver", self.linear_solver);
         let _ = writeln!(s, "{:<32}{:>12}", "Threads", self.num_threads);
+        let _ = writeln!(
+            s,
+            "{:<32}{:>12}",
+            "Symbolic analyses", self.num_symbolic_analyses
+        );
         let _ = writeln!(s);
         let _ = writeln!(
             s,
