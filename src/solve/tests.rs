@@ -594,7 +594,12 @@ fn priors_and_noise_give_the_weighted_mean_and_its_sigma() {
     let summary = solve(&mut p, &tight()).unwrap();
     assert!(summary.termination.is_converged());
     assert!((vec_of(&p, &key)[0] - 1.4).abs() < 1e-10);
-    let cov = covariance(&p, &[key.clone()], &CovarianceOptions::default()).unwrap();
+    let cov = covariance(
+        &p,
+        std::slice::from_ref(&key),
+        &CovarianceOptions::default(),
+    )
+    .unwrap();
     assert!((cov.block(&key).unwrap()[(0, 0)] - 0.8).abs() < 1e-12);
 }
 
