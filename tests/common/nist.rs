@@ -317,13 +317,14 @@ impl Factor for Observation {
     }
 }
 
-/// Options for NIST: tight tolerances and many iterations (the problems are built to be hard).
+/// Options for NIST, as Ceres' `nist.cc` sets them: every tolerance at machine epsilon and up
+/// to 10 000 iterations (the problems are built to be hard).
 pub fn nist_options() -> SolverOptions {
     SolverOptions {
-        max_iterations: 1000,
-        function_tolerance: 1e-15,
-        parameter_tolerance: 1e-15,
-        gradient_tolerance: 1e-20,
+        max_iterations: 10000,
+        function_tolerance: f64::EPSILON,
+        parameter_tolerance: f64::EPSILON,
+        gradient_tolerance: f64::EPSILON,
         ..SolverOptions::default()
     }
 }
