@@ -137,4 +137,67 @@ mod tests {
         // ∂((x + 2δ − x₀)/2)/∂δ = 1.
         assert!((j[0][(0, 0)] - 1.0).abs() < 1e-9);
     }
+
+    #[test]
+    fn se3_prior_jacobian_is_the_inverse_right_jacobian_and_solves() {
+        use crate::geometry::SE3;
+        use crate::solve::{SolverOptions, solve};
+        use nalgebra::Vector6;
+        let key = Key::TargetPose(0);
+        let mean = SE3::from_xyz_rpy_deg([0.1, -0.2, 0.3], [10.0, -20.0, 30.0]);
+        let x = SE3::from_xyz_rpy_deg([0.4, 0.1, -0.3], [-15.0, 5.0, 40.0]);
+        let prior = Prior::new(key.clone(), mean);
+        let mut values = Values::new();
+        values.insert(key.clone(), x);
+        let mut r = [0.0; 6];
+        let mut j = [DMatrix::zeros(6, 6)];
+        prior.evaluate(&values, &mut r, Some(&mut j)).unwrap();
+        let xi = Vector6::from_column_slice(&r);
+        let expected = SE3::right_jacobian_inverse(&xi);
+        for a in 0..6 {
+            for b in 0..6 {
+                assert!((j[0][(a, b)] - expected[(a, b)]).abs() < 1e-8, "J[{a},{b}]");
+            }
+        }
+        // Two priors of equal weight on the same pose: the optimum is the midpoint on the
+        // geodesic, where the two residuals cancel.
+        let other = SE3::from_xyz_rpy_deg([0.5, 0.0, 0.1], [0.0, 10.0, 20.0]);
+        let mut problem = crate::graph::Problem::new();
+        problem.insert(key.clone(), SE3::IDENTITY);
+        for m in [mean, other] {
+            problem
+                .add_factor(
+                    Box::new(Prior::new(key.clone(), m)),
+                    crate::graph::NoiseModel::isotropic(0.1).unwrap(),
+                    crate::graph::Loss::Trivial,
+                )
+                .unwrap();
+        }
+        let tight = SolverOptions {
+            function_tolerance: 1e-15,
+            parameter_tolerance: 1e-14,
+            gradient_tolerance: 1e-12,
+            ..SolverOptions::default()
+        };
+        let summary = solve(&mut problem, &tight).unwrap();
+        assert!(
+            summary.termination.is_converged(),
+            "{}",
+            summary.termination
+        );
+        let t: &SE3 = problem.values().get(&key).unwrap();
+        let (ra, rb) = (mean.local(t), other.local(t));
+        // At the optimum the gradient Jr⁻¹(a)ᵀa + Jr⁻¹(b)ᵀb of ½(‖a‖² + ‖b‖²) vanishes.
+        let ga = SE3::right_jacobian_inverse(&Vector6::from_column_slice(ra.as_slice()))
+            .transpose()
+            * Vector6::from_column_slice(ra.as_slice());
+        let gb = SE3::right_jacobian_inverse(&Vector6::from_column_slice(rb.as_slice()))
+            .transpose()
+            * Vector6::from_column_slice(rb.as_slice());
+        assert!(
+            (ga + gb).amax() < 1e-8,
+            "gradient at the optimum {}",
+            ga + gb
+        );
+    }
 }
