@@ -6,6 +6,8 @@ pub mod lm;
 pub mod options;
 pub mod program;
 pub mod summary;
+#[doc(hidden)]
+pub mod synthetic;
 
 pub use lm::solve;
 pub use options::{LinearSolverKind, SolverOptions};
