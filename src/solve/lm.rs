@@ -266,6 +266,7 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary, 
                         row.step_quality = quality;
                         if quality > options.min_relative_decrease {
                             accepted = true;
+                            row.step_accepted = true;
                             let old_cost = cost;
                             values = candidate;
                             cost = new_cost;

@@ -523,6 +523,15 @@ fn termination_tests_fire_as_documented() {
         "{}",
         summary.termination
     );
+    let accepted_rows = summary.iterations[1..]
+        .iter()
+        .filter(|it| it.step_accepted)
+        .count();
+    assert_eq!(accepted_rows, summary.num_successful_steps);
+    assert_eq!(
+        summary.iterations.len() - 1,
+        summary.num_successful_steps + summary.num_unsuccessful_steps
+    );
     let report = summary.full_report();
     assert!(report.contains("Termination: CONVERGENCE"), "{report}");
     assert!(report.contains("Linear solver") && report.contains("dense Cholesky"));
