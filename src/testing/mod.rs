@@ -36,5 +36,6 @@ pub fn data_file(rel: &str) -> Option<PathBuf> {
 }
 
 pub mod box_registration;
+pub mod line_ba;
 pub mod rng;
 pub mod sample_calib;
