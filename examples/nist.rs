@@ -2,8 +2,10 @@
 //! and prints, per problem and start, the log relative error (LRE: correct significant
 //! digits of the worst parameter) against the certified values.
 //!
-//! Derivatives are exact (forward-mode dual numbers per model). Run with
-//! `RIGCAL_DATA=/work/shared/data cargo run --release --example nist`.
+//! Derivatives are exact (forward-mode dual numbers per model). The step is solved by a dense
+//! QR of the damped Jacobian (as Ceres' `nist.cc` does); `-- cholesky` uses the normal
+//! equations' Cholesky instead (the solver's default path, which squares the condition
+//! number). Run with `RIGCAL_DATA=/work/shared/data cargo run --release --example nist`.
 
 #[path = "../tests/common/nist.rs"]
 mod nist;
@@ -26,7 +28,20 @@ fn main() -> ExitCode {
         }
     };
     paths.sort();
-    let options = nist::nist_options();
+    let cholesky = std::env::args().nth(1).is_some_and(|a| a == "cholesky");
+    let options = nist::nist_options_with(if cholesky {
+        rigcal::solve::LinearSolverKind::Dense
+    } else {
+        rigcal::solve::LinearSolverKind::DenseQr
+    });
+    println!(
+        "linear solver: {}",
+        if cholesky {
+            "dense Cholesky of the normal equations"
+        } else {
+            "dense QR of the Jacobian"
+        }
+    );
     let mut good = 0;
     let mut total = 0;
     println!(

@@ -6,26 +6,28 @@ mod common;
 
 use common::nist;
 
-/// (problem, minimum LRE from start 1, minimum LRE from start 2).
+/// (problem, minimum LRE from start 1, minimum LRE from start 2), for both the dense-QR and the
+/// normal-equations Cholesky paths: about one digit below the lower of the two measured (see
+/// the report of `cargo run --release --example nist [-- cholesky]`), far above NIST's 4.
 const SUBSET: &[(&str, f64, f64)] = &[
-    ("Misra1a", 9.0, 9.0),
-    ("Thurber", 6.0, 6.0),
-    ("MGH09", 6.0, 6.0),
-    ("Eckerle4", 8.0, 8.0),
-    ("Rat43", 6.0, 6.0),
-    ("DanWood", 9.0, 9.0),
+    ("Misra1a", 10.0, 7.5),
+    ("Thurber", 7.5, 6.5),
+    ("MGH09", 6.0, 7.0),
+    ("Eckerle4", 9.5, 9.5),
+    ("Rat43", 7.0, 7.0),
+    ("DanWood", 10.0, 9.5),
+    // Fails from start 1 unless the Jacobi scaling is kept from the first iteration (Ceres).
+    ("MGH10", 9.0, 9.0),
 ];
 
-#[test]
-fn nist_subset_reaches_certified_values_from_both_starts() {
+fn check_subset(options: &rigcal::solve::SolverOptions) {
     let Some(dir) = rigcal::testing::data_dir() else {
         return;
     };
-    let options = nist::nist_options();
     for &(name, lre1, lre2) in SUBSET {
         let data = nist::parse(&dir.join("nist").join(format!("{name}.dat"))).unwrap();
         for (start, bound) in [(0, lre1), (1, lre2)] {
-            let (lre, b, summary) = nist::solve_dataset(&data, start, &options).unwrap();
+            let (lre, b, summary) = nist::solve_dataset(&data, start, options).unwrap();
             assert!(
                 summary.termination.is_converged(),
                 "{name} start {}: {}",
@@ -40,6 +42,18 @@ fn nist_subset_reaches_certified_values_from_both_starts() {
             );
         }
     }
+}
+
+#[test]
+fn nist_subset_reaches_certified_values_from_both_starts_with_dense_qr() {
+    check_subset(&nist::nist_options());
+}
+
+#[test]
+fn nist_subset_reaches_certified_values_from_both_starts_with_cholesky() {
+    check_subset(&nist::nist_options_with(
+        rigcal::solve::LinearSolverKind::Dense,
+    ));
 }
 
 #[test]

@@ -2,7 +2,8 @@
 //! strategy).
 //!
 //! Each iteration linearises the whitened, loss-corrected residuals at `x`, scales the
-//! columns of `J` (Jacobi scaling, `J̃ = J S`), and solves
+//! columns of `J` (Jacobi scaling, `J̃ = J S`, `S` fixed from the first Jacobian as in
+//! Ceres), and solves
 //!
 //! ```text
 //! (J̃ᵀJ̃ + μ D) δ̃ = −J̃ᵀr,    D = clamp(diag(J̃ᵀJ̃), min_lm_diagonal, max_lm_diagonal),  μ = 1/radius
@@ -17,6 +18,7 @@
 
 use std::time::{Duration, Instant};
 
+use super::linear::LinearFailure;
 use super::linear::cholesky::{Factorisation, ReducedSolver};
 use super::linear::normal_equations::{NormalEquations, apply_scale, jacobi_scale};
 use super::linear::schur;
@@ -24,6 +26,13 @@ use super::options::{LinearSolverKind, SolverOptions};
 use super::program::{EvalFailure, EvaluatedBlock, Layout, SolveError, evaluate};
 use super::summary::{IterationSummary, Summary, Termination};
 use crate::graph::Problem;
+
+/// Accumulated time of the Jacobian evaluations and of the linear algebra.
+#[derive(Default)]
+struct StageTimes {
+    jacobian: Duration,
+    linear: Duration,
+}
 
 /// The linearisation at one point: scaled blocks, normal equations, gradient.
 struct Linearisation {
@@ -42,14 +51,19 @@ fn linearise(
     values: &crate::graph::Values,
     options: &SolverOptions,
     pool: Option<&rayon::ThreadPool>,
-    jac_time: &mut Duration,
-    lin_time: &mut Duration,
+    scale: Option<&[f64]>,
+    times: &mut StageTimes,
 ) -> Result<(f64, Linearisation), EvalFailure> {
     let t = Instant::now();
     let (cost, mut blocks) = evaluate(problem, layout, values, true, pool)?;
-    *jac_time += t.elapsed();
+    times.jacobian += t.elapsed();
     let t = Instant::now();
-    let scale = jacobi_scale(layout, &blocks, options.jacobi_scaling);
+    // As in Ceres, the column scaling is computed from the first Jacobian and then kept, so
+    // the scaled problem (and the damping's metric) does not change between iterations.
+    let scale = match scale {
+        Some(s) => s.to_vec(),
+        None => jacobi_scale(layout, &blocks, options.jacobi_scaling),
+    };
     apply_scale(layout, &mut blocks, &scale);
     let ne = NormalEquations::assemble(layout, &blocks);
     let gradient_max_norm =
@@ -62,7 +76,7 @@ fn linearise(
         .iter()
         .map(|d| d.clamp(options.min_lm_diagonal, options.max_lm_diagonal))
         .collect();
-    *lin_time += t.elapsed();
+    times.linear += t.elapsed();
     Ok((
         cost,
         Linearisation {
@@ -95,9 +109,45 @@ fn model_cost_change(layout: &Layout, lin: &Linearisation, step: &[f64]) -> f64 
     -(gd + 0.5 * jd_sq)
 }
 
+/// The step from a dense QR of `[J̃; √(μD)] δ̃ ≈ [−r; 0]` (scaled coordinates).
+fn dense_qr_step(layout: &Layout, lin: &Linearisation, mu: f64) -> Result<Vec<f64>, LinearFailure> {
+    use faer::Mat;
+    use faer::linalg::solvers::SolveLstsq;
+    let n = layout.total_dim;
+    let m: usize = lin.blocks.iter().map(|b| b.residual.len()).sum();
+    let mut a = Mat::<f64>::zeros(m + n, n);
+    let mut rhs = Mat::<f64>::zeros(m + n, 1);
+    let mut row = 0;
+    for b in &lin.blocks {
+        for (v, j) in &b.jacobians {
+            let off = layout.vars[*v].offset;
+            for c in 0..j.ncols() {
+                for i in 0..j.nrows() {
+                    a[(row + i, off + c)] = j[(i, c)];
+                }
+            }
+        }
+        for (i, r) in b.residual.iter().enumerate() {
+            rhs[(row + i, 0)] = -r;
+        }
+        row += b.residual.len();
+    }
+    for i in 0..n {
+        a[(m + i, i)] = (mu * lin.lm_diagonal[i]).sqrt();
+    }
+    a.qr().solve_lstsq_in_place(rhs.as_mut());
+    let x: Vec<f64> = (0..n).map(|i| rhs[(i, 0)]).collect();
+    if x.iter().any(|v| !v.is_finite()) {
+        return Err(LinearFailure::Reduced(
+            "dense QR solution is not finite".into(),
+        ));
+    }
+    Ok(x)
+}
+
 pub(crate) fn choose_factorisation(options: &SolverOptions, calib_dim: usize) -> Factorisation {
     match options.linear_solver {
-        LinearSolverKind::Dense => Factorisation::Dense,
+        LinearSolverKind::Dense | LinearSolverKind::DenseQr => Factorisation::Dense,
         LinearSolverKind::Sparse => Factorisation::Sparse,
         LinearSolverKind::Auto if calib_dim <= options.dense_threshold => Factorisation::Dense,
         LinearSolverKind::Auto => Factorisation::Sparse,
@@ -140,7 +190,11 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary, 
         num_reduced_parameters: layout.calib_dim,
         num_residual_blocks: problem.blocks().len(),
         num_residuals: problem.num_residuals(),
-        linear_solver: solver.name(),
+        linear_solver: if options.linear_solver == LinearSolverKind::DenseQr {
+            "dense QR"
+        } else {
+            solver.name()
+        },
         num_threads: options.num_threads.max(1),
         num_symbolic_analyses: 0,
         residual_evaluation_time: Duration::ZERO,
@@ -148,26 +202,17 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary, 
         linear_solver_time: Duration::ZERO,
         total_time: Duration::ZERO,
     };
-    let mut jac_time = Duration::ZERO;
-    let mut lin_time = Duration::ZERO;
+    let mut times = StageTimes::default();
     let mut res_time = Duration::ZERO;
 
     let mut values = problem.values().clone();
-    let first = linearise(
-        problem,
-        &layout,
-        &values,
-        options,
-        pool,
-        &mut jac_time,
-        &mut lin_time,
-    );
+    let first = linearise(problem, &layout, &values, options, pool, None, &mut times);
     let (mut cost, mut lin) = match first {
         Ok(x) => x,
         Err(EvalFailure::Fatal(e)) => return Err(e),
         Err(EvalFailure::Numerical(why)) => {
             summary.termination = Termination::Failure(format!("at the starting point: {why}"));
-            summary.jacobian_evaluation_time = jac_time;
+            summary.jacobian_evaluation_time = times.jacobian;
             summary.total_time = start.elapsed();
             return Ok(summary);
         }
@@ -221,12 +266,15 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary, 
             };
 
             let t = Instant::now();
-            let step =
+            let step = if options.linear_solver == LinearSolverKind::DenseQr {
+                dense_qr_step(&layout, &lin, mu)
+            } else {
                 schur::reduce(&lin.ne, &layout, mu, &lin.lm_diagonal, pool).and_then(|red| {
                     let dc = solver.solve(&layout, &red.s, &red.rhs)?;
                     Ok(schur::back_substitute(&layout, &red, &dc))
-                });
-            lin_time += t.elapsed();
+                })
+            };
+            times.linear += t.elapsed();
 
             let mut accepted = false;
             if let Ok(scaled_step) = step {
@@ -290,8 +338,8 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary, 
                                 &values,
                                 options,
                                 pool,
-                                &mut jac_time,
-                                &mut lin_time,
+                                Some(&lin.scale),
+                                &mut times,
                             ) {
                                 Ok((_, l)) => lin = l,
                                 Err(EvalFailure::Fatal(e)) => return Err(e),
@@ -331,8 +379,8 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary, 
     summary.final_cost = cost;
     *problem.values_mut() = values;
     summary.residual_evaluation_time = res_time;
-    summary.jacobian_evaluation_time = jac_time;
-    summary.linear_solver_time = lin_time;
+    summary.jacobian_evaluation_time = times.jacobian;
+    summary.linear_solver_time = times.linear;
     summary.total_time = start.elapsed();
     Ok(summary)
 }

@@ -10,6 +10,11 @@ pub enum LinearSolverKind {
     Auto,
     /// Always a dense Cholesky (faer `Llt`) of the reduced system.
     Dense,
+    /// A dense QR factorisation of the damped, Jacobi-scaled Jacobian `[J̃; √μ D^{1/2}]` over
+    /// all unknowns (no normal equations, so the condition number is not squared; Ceres'
+    /// `DENSE_QR`). Ignores the elimination set. Costs `O(m n²)` memory and time for `m`
+    /// residuals and `n` unknowns: for small, ill-conditioned problems such as NIST's.
+    DenseQr,
     /// Always a sparse supernodal Cholesky (faer `sparse::Llt`) of the reduced system, its
     /// symbolic analysis computed once and reused across iterations.
     Sparse,
@@ -45,7 +50,8 @@ pub struct SolverOptions {
     pub min_lm_diagonal: f64,
     /// Upper clamp of the Levenberg–Marquardt diagonal. Default `1e32`.
     pub max_lm_diagonal: f64,
-    /// Scale the columns of `J` by `1/(1 + ‖Jⱼ‖)` (Ceres' Jacobi scaling). Default `true`.
+    /// Scale the columns of `J` by `1/(1 + ‖Jⱼ‖)`, the norms taken from the Jacobian at the
+    /// starting point and kept for the whole solve (Ceres' Jacobi scaling). Default `true`.
     pub jacobi_scaling: bool,
     /// Factorisation of the reduced system. Default [`LinearSolverKind::Auto`].
     pub linear_solver: LinearSolverKind,

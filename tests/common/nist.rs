@@ -10,7 +10,7 @@ use std::path::Path;
 
 use nalgebra::{DMatrix, DVector};
 use rigcal::graph::{Factor, FactorError, Key, Loss, NoiseModel, Problem, Values};
-use rigcal::solve::{SolverOptions, Summary, solve};
+use rigcal::solve::{LinearSolverKind, SolverOptions, Summary, solve};
 
 /// Most parameters of any NIST problem (ENSO has 9).
 const N: usize = 9;
@@ -318,15 +318,21 @@ impl Factor for Observation {
 }
 
 /// Options for NIST, as Ceres' `nist.cc` sets them: every tolerance at machine epsilon and up
-/// to 10 000 iterations (the problems are built to be hard).
-pub fn nist_options() -> SolverOptions {
+/// to 10 000 iterations (the problems are built to be hard), with the given linear solver.
+pub fn nist_options_with(linear_solver: LinearSolverKind) -> SolverOptions {
     SolverOptions {
+        linear_solver,
         max_iterations: 10000,
         function_tolerance: f64::EPSILON,
         parameter_tolerance: f64::EPSILON,
         gradient_tolerance: f64::EPSILON,
         ..SolverOptions::default()
     }
+}
+
+/// [`nist_options_with`] with a dense QR of the Jacobian (Ceres' `nist.cc` default).
+pub fn nist_options() -> SolverOptions {
+    nist_options_with(LinearSolverKind::DenseQr)
 }
 
 /// Log relative error of `x` against certified `c`, clamped to `[0, 11]`.
