@@ -9,7 +9,10 @@
 use nalgebra::DVector;
 use rigcal::geometry::{Manifold, SE3};
 use rigcal::graph::{Key, Problem};
-use rigcal::solve::{Covariance, CovarianceOptions, SolverOptions, covariance, solve};
+use rigcal::solve::{
+    Covariance, CovarianceOptions, ObservabilityOptions, SolverOptions, covariance, observability,
+    solve,
+};
 use rigcal::testing::line_ba;
 
 const SIGMA_PX: f64 = 0.5;
@@ -87,7 +90,11 @@ fn line_bundle_adjustment_converges_within_three_sigma() {
             3.0 * s
         );
     }
-    // Sanity of the magnitudes: sub-pixel focal length, sub-millimetre baseline.
+    // Well posed: no weak direction at the default threshold, one eigenvalue per parameter.
+    let obs = observability(&p, &ObservabilityOptions::default()).unwrap();
+    assert_eq!(obs.eigenvalues.len(), 24);
+    assert!(!obs.has_weak_directions(), "{:?}", obs.warnings());
+    // Sanity of the magnitudes: a few-pixel focal length, sub-millimetre baseline.
     let s = cov.sigma(&line_ba::intrinsics(0)).unwrap();
     assert!(s[0] < 5.0 && s[0] > 0.1, "σ_fx = {}", s[0]);
     let s = cov.sigma(&line_ba::extrinsic_key()).unwrap();

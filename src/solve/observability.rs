@@ -9,8 +9,11 @@
 //! `1/√λ` by correlation with the other parameters. Two perfectly correlated parameters give
 //! `λ = 0`; a correlation coefficient `c` between two gives `λ = 1 − |c|`.
 //!
-//! A direction is reported as weak when `λ < warning_threshold` (default `1e-4`, a σ
-//! inflation of 100×). Each direction is printed in named parameters
+//! A direction is reported as weak when `λ < warning_threshold` (default `1e-6`, a σ
+//! inflation of 1000× by correlation). Well-posed calibrations routinely show `λ ≈ 1e-4`
+//! between a principal point and the extrinsic rotation about the same axis (the synthetic
+//! line bundle adjustment does), so the default flags only near-degenerate data; a truly
+//! unobservable direction gives `λ` at rounding level (`< 1e-12`). Each direction is printed in named parameters
 //! (`cam0/intrinsics.fx`), its largest components first.
 
 use std::fmt;
@@ -23,7 +26,7 @@ use crate::graph::Problem;
 /// Options of [`observability`].
 #[derive(Debug, Clone)]
 pub struct ObservabilityOptions {
-    /// Directions with normalised eigenvalue below this are weak. Default `1e-4`.
+    /// Directions with normalised eigenvalue below this are weak. Default `1e-6`.
     pub warning_threshold: f64,
     /// How many of the weakest directions to report. Default `3`.
     pub num_directions: usize,
@@ -34,7 +37,7 @@ pub struct ObservabilityOptions {
 impl Default for ObservabilityOptions {
     fn default() -> Self {
         ObservabilityOptions {
-            warning_threshold: 1e-4,
+            warning_threshold: 1e-6,
             num_directions: 3,
             min_component: 0.1,
         }

@@ -311,14 +311,14 @@ fn observability_names_the_weak_direction() {
     // A weak prior on a makes the problem formally solvable but a − b is barely constrained.
     p.add_factor(
         Box::new(Prior::new(Key::param("a"), DVector::from_vec(vec![1.0]))),
-        NoiseModel::isotropic(1e3).unwrap(),
+        NoiseModel::isotropic(1e4).unwrap(),
         Loss::Trivial,
     )
     .unwrap();
     solve(&mut p, &SolverOptions::default()).unwrap();
     let obs = observability(&p, &ObservabilityOptions::default()).unwrap();
     let weakest = &obs.directions[0];
-    assert!(weakest.weak && weakest.eigenvalue < 1e-5, "{weakest}");
+    assert!(weakest.weak && weakest.eigenvalue < 1e-7, "{weakest}");
     assert_eq!(weakest.components.len(), 2);
     assert!((weakest.components[0].1.abs() - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-3);
     assert!(
