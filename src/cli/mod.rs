@@ -10,9 +10,18 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod check;
+mod schema;
+
 /// rigcal: calibrate event-camera, lidar and frame-camera rigs from a TOML rig file.
 #[derive(Debug, Parser)]
-#[command(name = "rigcal", version, about, long_about = None)]
+#[command(
+    name = "rigcal",
+    version,
+    about,
+    long_about = None,
+    after_help = "Exit codes:\n  0  success (the rig file and its data are valid)\n  1  invalid rig file or data\n  2  usage error, or the rig file cannot be read"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -20,6 +29,13 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Validate a rig file and check that its data exists, then print a summary.
+    #[command(
+        after_help = "Exit codes:\n  0  the rig file and its data are valid\n  1  invalid rig file, or missing/unreadable data\n  2  usage error, or the rig file cannot be read (missing, a directory)"
+    )]
+    Check(check::CheckArgs),
+    /// Print the JSON Schema of the rig file (as committed in schemas/rig.schema.json).
+    Schema,
     /// Export a calibration for Kalibr, OpenCV or ROS.
     ///
     /// Formats: `kalibr` (camchain.yaml), `opencv` (FileStorage YAML with stereo R, T),
@@ -70,6 +86,8 @@ pub fn run() -> ExitCode {
         }
     };
     match cli.command {
+        Command::Check(args) => check::run(&args),
+        Command::Schema => schema::run(),
         Command::Export { calib, format, out } => export::run(&calib, &format, out.as_ref()),
         Command::Diff {
             files,
