@@ -36,6 +36,7 @@ pub fn data_file(rel: &str) -> Option<PathBuf> {
 }
 
 pub mod box_registration;
+pub mod line_ba;
 pub mod opencalib;
 pub mod rng;
 pub mod sample_calib;
