@@ -22,6 +22,7 @@ pub mod graph;
 pub mod init;
 pub mod lidar;
 pub mod report;
+pub mod rng;
 pub mod sim;
 pub mod solve;
 pub mod sources;

@@ -11,6 +11,7 @@
 //! slipped in near an edge are dropped); it also stands alone for a cloud that is known to
 //! hold one dominant plane.
 
+use crate::rng::SplitMix64;
 use nalgebra::Vector3;
 
 use super::plane::{Plane, PlaneFit, fit_plane};
@@ -47,31 +48,6 @@ pub struct RansacPlane {
     pub fit: PlaneFit,
     /// Inliers (indices into the point list), ascending.
     pub inliers: Vec<u32>,
-}
-
-/// SplitMix64 (Steele, Lea & Flood 2014): small, fast, and the same on every platform.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `0..n` (`n > 0`), by rejection so that it is unbiased.
-    fn below(&mut self, n: usize) -> usize {
-        let n = n as u64;
-        let zone = u64::MAX - u64::MAX % n;
-        loop {
-            let v = self.next_u64();
-            if v < zone {
-                return (v % n) as usize;
-            }
-        }
-    }
 }
 
 fn inliers_of(points: &[Vector3<f64>], indices: &[u32], plane: &Plane, tol: f64) -> Vec<u32> {

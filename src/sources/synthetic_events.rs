@@ -7,26 +7,13 @@
 //! EVT 3.0 vectorises (≈ 3 events per word, counting the row and base words). Deterministic for a given seed.
 
 use super::events::{EventChunk, Resolution};
-
-/// A small deterministic generator (SplitMix64).
-#[derive(Clone, Debug)]
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-}
+use crate::rng::SplitMix64;
 
 /// Generator state of a moving-edge stream, so a long stream can be produced in chunks.
 #[derive(Clone, Debug)]
 pub struct MovingEdge {
     resolution: Resolution,
-    rng: SplitMix,
+    rng: SplitMix64,
     t_us: i64,
     row: u16,
 }
@@ -36,7 +23,7 @@ impl MovingEdge {
     pub fn new(resolution: Resolution, t0_us: i64, seed: u64) -> Self {
         MovingEdge {
             resolution,
-            rng: SplitMix(seed),
+            rng: SplitMix64(seed),
             t_us: t0_us,
             row: 0,
         }
@@ -58,7 +45,7 @@ impl MovingEdge {
                 self.row = (self.row + 1) % height;
                 let slant = (y as f64 * 0.3) as u16;
                 let x0 = ((phase * (width - 16) as f64) as u16 + slant) % (width - 14).max(1);
-                let r = self.rng.next();
+                let r = self.rng.next_u64();
                 let len = 1 + (r % 24) as u16;
                 // Drop-outs: keep each pixel with probability ≈ 7/8, the first always.
                 let keep = ((r >> 8) | (r >> 32) | (r >> 40)) as u32 | 1;

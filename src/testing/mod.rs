@@ -38,5 +38,6 @@ pub fn data_file(rel: &str) -> Option<PathBuf> {
 pub mod box_registration;
 pub mod line_ba;
 pub mod opencalib;
-pub mod rng;
+/// The generator of synthetic scenes (re-exported from [`crate::rng`]).
+pub use crate::rng;
 pub mod sample_calib;

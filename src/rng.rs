@@ -1,5 +1,8 @@
-//! SplitMix64: a tiny, dependency-free, deterministic generator for synthetic test scenes.
-//! Not for production sampling (the simulator has its own seeded generators).
+//! SplitMix64: a tiny, dependency-free, deterministic generator, the same on every platform.
+//!
+//! For algorithms that need reproducible randomness without a full generator (RANSAC
+//! sampling, synthetic streams for benchmarks) and for synthetic test scenes. The simulator
+//! uses seeded ChaCha streams instead (`sim::seeding`), whose statistics matter more.
 
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -15,6 +18,18 @@ impl SplitMix64 {
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
         z ^ (z >> 31)
+    }
+
+    /// Uniform in `0..n` (`n > 0`), by rejection so that it is unbiased.
+    pub fn below(&mut self, n: usize) -> usize {
+        let n = n as u64;
+        let zone = u64::MAX - u64::MAX % n;
+        loop {
+            let v = self.next_u64();
+            if v < zone {
+                return (v % n) as usize;
+            }
+        }
     }
 
     /// Uniform in `[lo, hi)`.
