@@ -201,16 +201,17 @@ pub fn multi_start_mi(
         poses.push(guess.compose(&SE3::exp(&xi)));
     }
     let mut results = Vec::new();
+    let mut last_error = None;
     for p in &poses {
-        if let Ok(r) = refine_mi(objective, p, options) {
-            results.push(r);
+        match refine_mi(objective, p, options) {
+            Ok(r) => results.push(r),
+            Err(e) => last_error = Some(e),
         }
     }
-    let best = results
-        .iter()
-        .max_by(|a, b| a.mi.total_cmp(&b.mi))
-        .cloned()
-        .ok_or(MiError::TooFewPoints { used: 0 })?;
+    let Some(best) = results.iter().max_by(|a, b| a.mi.total_cmp(&b.mi)).cloned() else {
+        // Every start failed: report why (there is at least the guess itself).
+        return Err(last_error.unwrap_or(MiError::TooFewPoints { used: 0 }));
+    };
     Ok((best, results))
 }
 
