@@ -328,6 +328,24 @@ mod tests {
 
     crate::manifold_tests!(se3_axioms, SE3, 6, se3_strategy());
 
+    /// The case proptest once shrank a failure to (a 138.6° yaw with a 4.5 m translation
+    /// against the identity), kept as a plain test so it runs on every `cargo test` without a
+    /// regression file.
+    #[test]
+    fn regression_large_yaw_with_translation_against_identity() {
+        use crate::geometry::test_support as ts;
+        let a = SE3::from_parts(
+            SO3::from_wxyz(0.3530746370495951, 0.0, 0.0, 0.9355951585340194)
+                .expect("a unit quaternion"),
+            Vector3::new(0.0, 0.0, -4.468477134487989),
+        );
+        let b = SE3::IDENTITY;
+        ts::check_group_axioms::<SE3, 6>(&a, &b, &a).unwrap();
+        ts::check_exp_log::<SE3, 6>(&a).unwrap();
+        ts::check_jacobians::<SE3, 6>(&a, &b, true).unwrap();
+        ts::check_jacobians::<SE3, 6>(&b, &a, true).unwrap();
+    }
+
     #[test]
     fn xyz_rpy_constructor_maps_points_as_t_a_b() {
         // Sensor b sits 1 m along x of frame a, yawed by 90°: b's x axis is a's y axis.
