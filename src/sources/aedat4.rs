@@ -17,7 +17,7 @@ use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 use super::events::{
-    EventChunk, EventFormat, EventStream, MAX_CHUNK_EVENTS, Resolution, read_full,
+    EventChunk, EventFormat, EventStream, MAX_CHUNK_EVENTS, Resolution, open_with_len, read_full,
 };
 use super::seek_index::{BlockSource, IndexedStream};
 use super::{DecodeError, SourceError};
@@ -449,11 +449,7 @@ impl Aedat4Reader {
     /// Opens `path`, reads its IOHeader and picks the first `EVTS` stream.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, SourceError> {
         let path = path.as_ref().to_path_buf();
-        let mut file = File::open(&path).map_err(|e| SourceError::io(&path, e))?;
-        let len = file
-            .metadata()
-            .map_err(|e| SourceError::io(&path, e))?
-            .len();
+        let (mut file, len) = open_with_len(&path)?;
         let corrupt = |offset, what: String| SourceError::Corrupt {
             path: path.clone(),
             offset,

@@ -12,7 +12,9 @@ use std::fs::File;
 use std::io::{Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
-use super::events::{EventChunk, EventFormat, EventStream, Resolution, read_full};
+use super::events::{
+    EventChunk, EventFormat, EventStream, Resolution, open_with_len, read_full, read_head,
+};
 use super::raw_header::{MAX_HEADER_BYTES, header_len};
 use super::seek_index::{BlockSource, IndexedStream};
 use super::{DecodeError, SourceError};
@@ -156,14 +158,8 @@ impl DatReader {
     /// Opens `path` and parses its header.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, SourceError> {
         let path = path.as_ref().to_path_buf();
-        let mut file = File::open(&path).map_err(|e| SourceError::io(&path, e))?;
-        let len = file
-            .metadata()
-            .map_err(|e| SourceError::io(&path, e))?
-            .len();
-        let mut head = vec![0u8; (len as usize).min(MAX_HEADER_BYTES + 2)];
-        let n = read_full(&mut file, &mut head).map_err(|e| SourceError::io(&path, e))?;
-        head.truncate(n);
+        let (mut file, len) = open_with_len(&path)?;
+        let head = read_head(&mut file, &path, len, MAX_HEADER_BYTES + 2)?;
         let hlen = header_len(&head).map_err(|e| SourceError::corrupt(&path, 0, e))?;
         let (mut version, mut width, mut height, mut geometry) = (None, None, None, None);
         for line in head[..hlen].split(|&c| c == b'\n') {

@@ -10,7 +10,7 @@ use std::fs::File;
 use std::io::{Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
-use super::events::{EventChunk, EventFormat, EventStream, Resolution, read_full};
+use super::events::{EventChunk, EventFormat, EventStream, Resolution, open_with_len, read_full};
 use super::seek_index::{BlockSource, IndexedStream};
 use super::{DecodeError, SourceError};
 
@@ -239,11 +239,7 @@ impl EcdTextReader {
     /// Opens `path`. Nothing is parsed until the first chunk is asked for.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, SourceError> {
         let path = path.as_ref().to_path_buf();
-        let file = File::open(&path).map_err(|e| SourceError::io(&path, e))?;
-        let len = file
-            .metadata()
-            .map_err(|e| SourceError::io(&path, e))?
-            .len();
+        let (file, len) = open_with_len(&path)?;
         Ok(EcdTextReader {
             inner: IndexedStream::new(EcdTextSource {
                 path,

@@ -251,6 +251,26 @@ pub fn open_event_file(
     })
 }
 
+/// Opens `path` for reading and returns the file with its length in bytes.
+pub(crate) fn open_with_len(path: &std::path::Path) -> Result<(std::fs::File, u64), SourceError> {
+    let file = std::fs::File::open(path).map_err(|e| SourceError::io(path, e))?;
+    let len = file.metadata().map_err(|e| SourceError::io(path, e))?.len();
+    Ok((file, len))
+}
+
+/// Reads the first `min(len, max)` bytes of `file` (a header), fewer when the file ends early.
+pub(crate) fn read_head(
+    file: &mut std::fs::File,
+    path: &std::path::Path,
+    len: u64,
+    max: usize,
+) -> Result<Vec<u8>, SourceError> {
+    let mut head = vec![0u8; usize::try_from(len).unwrap_or(usize::MAX).min(max)];
+    let n = read_full(file, &mut head).map_err(|e| SourceError::io(path, e))?;
+    head.truncate(n);
+    Ok(head)
+}
+
 /// Reads into `buf` until it is full or the reader ends; returns the number of bytes read.
 pub(crate) fn read_full(r: &mut impl std::io::Read, buf: &mut [u8]) -> std::io::Result<usize> {
     let mut n = 0;

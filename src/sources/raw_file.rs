@@ -13,7 +13,9 @@ use std::io::{Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 use super::SourceError;
-use super::events::{EventChunk, EventFormat, EventStream, Resolution, read_full};
+use super::events::{
+    EventChunk, EventFormat, EventStream, Resolution, open_with_len, read_full, read_head,
+};
 use super::evt2::Evt2Decoder;
 use super::evt3::Evt3Decoder;
 use super::raw_header::{MAX_HEADER_BYTES, RawHeader, parse_raw_header};
@@ -106,14 +108,8 @@ impl RawFileReader {
     /// Opens `path` and parses its header; the body is decoded chunk by chunk.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, SourceError> {
         let path = path.as_ref().to_path_buf();
-        let mut file = File::open(&path).map_err(|e| SourceError::io(&path, e))?;
-        let len = file
-            .metadata()
-            .map_err(|e| SourceError::io(&path, e))?
-            .len();
-        let mut head = vec![0u8; (len as usize).min(MAX_HEADER_BYTES + 1)];
-        let n = read_full(&mut file, &mut head).map_err(|e| SourceError::io(&path, e))?;
-        head.truncate(n);
+        let (mut file, len) = open_with_len(&path)?;
+        let head = read_head(&mut file, &path, len, MAX_HEADER_BYTES + 1)?;
         let header = parse_raw_header(&head).map_err(|e| SourceError::corrupt(&path, 0, e))?;
         let Resolution { width, height } = header.resolution;
         let decoder = match header.format {
