@@ -5,6 +5,7 @@
 mod diff;
 mod export;
 mod inspect;
+mod plan;
 mod simulate;
 
 use std::path::PathBuf;
@@ -36,6 +37,12 @@ enum Command {
         after_help = "Exit codes:\n  0  the rig file and its data are valid\n  1  invalid rig file, or missing/unreadable data\n  2  usage error, or the rig file cannot be read (missing, a directory)"
     )]
     Check(check::CheckArgs),
+    /// Show what `solve` would estimate: variables, factors per capture and sensor, and the
+    /// initialisation steps, without decoding any data.
+    ///
+    /// Exit codes: 0 everything can be estimated, 1 invalid rig file or something cannot be
+    /// estimated (listed with the reason), 2 the rig file cannot be read.
+    Plan(plan::PlanArgs),
     /// Print the JSON Schema of the rig file (as committed in schemas/rig.schema.json).
     Schema,
     /// Show what is in recordings: topics, types, counts, time span, resolution, point fields.
@@ -110,6 +117,7 @@ pub fn run() -> ExitCode {
     };
     match cli.command {
         Command::Check(args) => check::run(&args),
+        Command::Plan(args) => plan::run(&args),
         Command::Schema => schema::run(),
         Command::Inspect(a) => ExitCode::from(inspect::run(&a)),
         Command::Export { calib, format, out } => export::run(&calib, &format, out.as_ref()),
