@@ -21,6 +21,7 @@ pub mod geometry;
 pub mod graph;
 pub mod init;
 pub mod lidar;
+pub mod pipeline;
 pub mod plan;
 pub mod report;
 pub mod rng;

@@ -7,6 +7,7 @@ mod export;
 mod inspect;
 mod plan;
 mod simulate;
+mod solve;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -37,6 +38,13 @@ enum Command {
         after_help = "Exit codes:\n  0  the rig file and its data are valid\n  1  invalid rig file, or missing/unreadable data\n  2  usage error, or the rig file cannot be read (missing, a directory)"
     )]
     Check(check::CheckArgs),
+    /// Calibrate the rig: every camera's intrinsics and every sensor's extrinsic, written as
+    /// a calibrated rig file (`<stem>.calib.toml`) with σ, plus the exports `[output]` lists.
+    ///
+    /// Exit codes: 0 calibrated and written, 1 invalid rig or data, or something could not be
+    /// calibrated (listed; nothing written unless --allow-incomplete), 2 the rig file cannot
+    /// be read or an output cannot be written.
+    Solve(solve::SolveArgs),
     /// Show what `solve` would estimate: variables, factors per capture and sensor, and the
     /// initialisation steps, without decoding any data.
     ///
@@ -118,6 +126,7 @@ pub fn run() -> ExitCode {
     match cli.command {
         Command::Check(args) => check::run(&args),
         Command::Plan(args) => plan::run(&args),
+        Command::Solve(args) => solve::run(&args),
         Command::Schema => schema::run(),
         Command::Inspect(a) => ExitCode::from(inspect::run(&a)),
         Command::Export { calib, format, out } => export::run(&calib, &format, out.as_ref()),

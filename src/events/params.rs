@@ -131,6 +131,32 @@ impl LineParams {
         }
     }
 
+    /// The defaults for a `width × height` sensor with the options a rig file sets
+    /// (`line_detection = { … }` of an `[[event_camera]]`) applied on top; options it leaves
+    /// out keep these defaults (the time scale stays measured per window).
+    pub fn from_config(cfg: &crate::config::EventLineDetection, width: u32, height: u32) -> Self {
+        let mut p = Self::for_sensor(width, height);
+        if let Some(c) = &cfg.c_z_px_per_s {
+            p.time_scale_px_per_s = Some(**c);
+        }
+        if let Some(k) = &cfg.k_neighbours {
+            p.k_neighbours = **k as usize;
+        }
+        if let Some(t) = &cfg.plane_thickness_px {
+            p.thickness_px = **t;
+        }
+        if let Some(l) = &cfg.min_length_px {
+            p.min_length_px = **l;
+        }
+        if let Some(r) = &cfg.denoise_radius_px {
+            p.denoise = Some(DenoiseParams {
+                radius_px: **r,
+                ..DenoiseParams::default()
+            });
+        }
+        p
+    }
+
     /// The time scale used when it is not set and cannot be estimated: `width / 4` px/s.
     pub fn fallback_time_scale(&self) -> f64 {
         self.width as f64 / 4.0

@@ -4,7 +4,9 @@
 //! trusted — the lidar–camera SDP returns a certificate of global optimality.
 
 pub mod lidar_camera_sdp;
+pub mod line_matching;
 pub mod mi_refine;
+pub mod target_model;
 pub mod pose_terms;
 
 pub use lidar_camera_sdp::{

@@ -42,3 +42,4 @@ pub use scene::{Body, Lighting, PosedScene, Scene, SceneEdge, Surface};
 pub use texture::{PaintedLine, Texture};
 pub use trajectory::{Harmonic, Motion, Segment, Trajectory, TrajectoryError};
 pub use truth::{CameraTruth, SensorKind, SensorTruth, Truth, TruthError};
+pub mod cache;

@@ -1,0 +1,141 @@
+//! The camera side of each view: the events around the view instant become lines
+//! (`events::detect_lines`), the lines are matched to the target's model lines
+//! (`init::line_matching`), and each matched line contributes its supporting events, moved to
+//! the view instant along the line's motion, as the observation of its model line.
+//!
+//! Windows of all views are read in one sequential pass over the recording (forward seeks);
+//! detection and matching run in parallel over views and are deterministic.
+
+use nalgebra::{Matrix3, Vector2};
+use rayon::prelude::*;
+
+use super::PipelineError;
+use super::inputs::{SensorInput, open_events, read_event_spans};
+use crate::events::window::Window;
+use crate::events::{LineParams, detect_lines};
+use crate::geometry::SE3;
+use crate::geometry::camera::{Camera, CameraModel};
+use crate::init::line_matching::{MatchOptions, ObservedLine, TargetMatch, match_view};
+use crate::init::target_model::TargetModel;
+
+/// Observation points taken from each matched line (binned along it).
+pub const POINTS_PER_LINE: usize = 24;
+
+/// One camera at one view.
+#[derive(Clone, Debug)]
+pub struct CameraView {
+    /// View number.
+    pub view: u32,
+    /// The view instant, ns.
+    pub t_ns: i64,
+    /// Events in the window.
+    pub events: usize,
+    /// Lines detected.
+    pub detected: usize,
+    /// The match, when the target was found.
+    pub matched: Option<TargetMatch>,
+    /// Why the target was not found.
+    pub failure: Option<String>,
+    /// Per matched line: model line index and its observed (distorted) pixels at `t_ns`.
+    pub lines: Vec<(usize, Vec<Vector2<f64>>)>,
+}
+
+/// Reads, detects and matches one camera's views. `instants` are `(view, t_ns)` sorted by time;
+/// `window_ns` the event window centred on each instant; `guess` the camera at its intrinsics
+/// guess (used to undistort lines for matching).
+#[allow(clippy::too_many_arguments)]
+pub fn camera_views(
+    input: &SensorInput,
+    instants: &[(u32, i64)],
+    window_ns: i64,
+    params: &LineParams,
+    guess: &Camera,
+    model: &TargetModel,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Vec<CameraView>, PipelineError> {
+    let mut stream = open_events(input)?;
+    let spans: Vec<(i64, i64)> = instants
+        .iter()
+        .map(|&(_, t)| (t - window_ns / 2, t + window_ns / 2))
+        .collect();
+    let chunks = read_event_spans(stream.as_mut(), &spans)?;
+    let k = pinhole_matrix(guess);
+    let opts = MatchOptions::default();
+    let out: Vec<CameraView> = chunks
+        .par_iter()
+        .zip(instants.par_iter())
+        .map(|(chunk, &(view, t))| {
+            let w = Window {
+                range: 0..chunk.len(),
+                t_start_ns: t - window_ns / 2,
+                t_end_ns: t + window_ns / 2,
+            };
+            let mut cv = CameraView {
+                view,
+                t_ns: t,
+                events: chunk.len(),
+                detected: 0,
+                matched: None,
+                failure: None,
+                lines: Vec::new(),
+            };
+            let lines = match detect_lines(chunk, &w, view as usize, params) {
+                Ok(l) => l,
+                Err(e) => {
+                    cv.failure = Some(format!("line detection: {e}"));
+                    progress(1);
+                    return cv;
+                }
+            };
+            cv.detected = lines.lines.len();
+            let mut raw_points = Vec::with_capacity(lines.lines.len());
+            let mut observed = Vec::with_capacity(lines.lines.len());
+            for (i, l) in lines.lines.iter().enumerate() {
+                let pts: Vec<Vector2<f64>> = l
+                    .points_at(t, POINTS_PER_LINE)
+                    .into_iter()
+                    .map(|p| Vector2::new(p[0], p[1]))
+                    .collect();
+                if pts.len() < 2 {
+                    raw_points.push(Vec::new());
+                    continue;
+                }
+                let und = |p: &Vector2<f64>| guess.undistort_pixel(p).unwrap_or(*p);
+                observed.push(ObservedLine {
+                    id: i,
+                    a: und(&pts[0]),
+                    b: und(&pts[pts.len() - 1]),
+                    support: l.support_count(),
+                    track: l.track_id,
+                });
+                raw_points.push(pts);
+            }
+            match match_view(&observed, model, &k, None, &opts) {
+                Ok(m) => {
+                    cv.lines = m
+                        .pairs
+                        .iter()
+                        .filter(|(id, _)| raw_points[*id].len() >= 2)
+                        .map(|&(id, j)| (j, raw_points[id].clone()))
+                        .collect();
+                    cv.matched = Some(m);
+                }
+                Err(e) => cv.failure = Some(e.to_string()),
+            }
+            progress(1);
+            cv
+        })
+        .collect();
+    Ok(out)
+}
+
+/// `K` of a camera's pinhole part.
+pub fn pinhole_matrix(camera: &Camera) -> Matrix3<f64> {
+    let p = camera.params();
+    Matrix3::new(p[0], 0.0, p[2], 0.0, p[1], p[3], 0.0, 0.0, 1.0)
+}
+
+/// The pose of a view from its match, if any.
+pub fn view_pose(v: &CameraView) -> Option<SE3> {
+    v.matched.as_ref().map(|m| m.t_cam_target)
+}

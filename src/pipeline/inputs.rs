@@ -1,0 +1,228 @@
+//! Where each sensor's data is: the files a rig's sources name, or the simulator's cached
+//! recording for `source = { simulate = … }`, opened through the `sources` readers only.
+//!
+//! Time convention: capture spans (`span_s`) are seconds on the recording's own clock — the
+//! event timestamps and the lidar's per-point times as the files store them (the simulator
+//! starts both at 0).
+
+use std::path::{Path, PathBuf};
+
+use crate::config::{LoadedRig, SourceKind, SourceKindName};
+use crate::sources::{EventChunk, EventStream, SourceError};
+use crate::sources::pointcloud::PointCloud;
+
+use super::PipelineError;
+
+/// One sensor's data.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SensorInput {
+    /// An event file (`.raw`, `.dat`, AEDAT4, ECD text).
+    EventFile(PathBuf),
+    /// An event topic of a bag.
+    EventTopic {
+        /// The bag.
+        bag: PathBuf,
+        /// The topic.
+        topic: String,
+    },
+    /// A folder of `.pcd` scans, one per revolution, in file-name order.
+    PcdDir(PathBuf),
+    /// A folder of KITTI `.bin` scans.
+    KittiDir(PathBuf),
+    /// Something this pipeline cannot read yet (named in the error when it is needed).
+    Unsupported(String),
+}
+
+/// The data of every sensor, plus the simulator's truth when the rig is simulated.
+#[derive(Clone, Debug, Default)]
+pub struct Inputs {
+    /// `(sensor name, input)`, in rig-file order.
+    pub sensors: Vec<(String, SensorInput)>,
+    /// `truth.calib.toml` of a simulated recording.
+    pub truth_calib: Option<PathBuf>,
+    /// Names of the sensors whose data the simulator produced.
+    pub simulated: Vec<String>,
+}
+
+impl Inputs {
+    /// The input of `sensor`.
+    pub fn get(&self, sensor: &str) -> Option<&SensorInput> {
+        self.sensors
+            .iter()
+            .find(|(n, _)| n == sensor)
+            .map(|(_, i)| i)
+    }
+
+    /// `(sensor, file or folder, simulated)` of every input, for provenance.
+    pub fn provenance_paths(&self) -> Vec<(String, PathBuf, bool)> {
+        self.sensors
+            .iter()
+            .filter_map(|(n, i)| {
+                let p = match i {
+                    SensorInput::EventFile(p) | SensorInput::PcdDir(p) | SensorInput::KittiDir(p) => p,
+                    SensorInput::EventTopic { bag, .. } => bag,
+                    SensorInput::Unsupported(_) => return None,
+                };
+                Some((n.clone(), p.clone(), self.simulated.contains(n)))
+            })
+            .collect()
+    }
+}
+
+/// Resolves every sensor's source. Simulated sensors are simulated (or found in the cache)
+/// first; `progress` receives a line when that happens.
+pub fn resolve_inputs(
+    loaded: &LoadedRig,
+    progress: &dyn Fn(&str),
+) -> Result<Inputs, PipelineError> {
+    let rig = &loaded.rig;
+    let mut inputs = Inputs::default();
+    let simulated = rig
+        .sensors()
+        .iter()
+        .any(|s| matches!(s.source.kind(), Some(SourceKind::Simulate(_))));
+    let sim_files = if simulated {
+        Some(crate::sim::cache::simulated_recording(
+            &loaded.rig,
+            &loaded.path,
+            progress,
+        )
+        .map_err(|e| PipelineError::Simulation(e.to_string()))?)
+    } else {
+        None
+    };
+    for s in rig.sensors() {
+        let name = s.name.to_string();
+        let input = match s.source.kind() {
+            Some(SourceKind::Simulate(_)) => {
+                inputs.simulated.push(name.clone());
+                let files = sim_files
+                    .as_ref()
+                    .expect("simulated sensors imply a simulated recording");
+                match files.sensor_path(&name) {
+                    Some(p) if s.kind.is_camera() => SensorInput::EventFile(p.to_path_buf()),
+                    Some(p) => SensorInput::PcdDir(p.to_path_buf()),
+                    None => SensorInput::Unsupported(format!(
+                        "the simulator wrote no data for `{name}`"
+                    )),
+                }
+            }
+            Some(SourceKind::Path { kind, path, topic }) => {
+                let p = loaded.resolve(path.as_str());
+                match (kind, topic) {
+                    (
+                        SourceKindName::Raw
+                        | SourceKindName::Dat
+                        | SourceKindName::Aedat4
+                        | SourceKindName::Text,
+                        _,
+                    ) => SensorInput::EventFile(p),
+                    (SourceKindName::Mcap | SourceKindName::Rosbag2, Some(t)) if s.kind.is_camera() => {
+                        SensorInput::EventTopic {
+                            bag: p,
+                            topic: t.to_string(),
+                        }
+                    }
+                    (SourceKindName::PcdDir, _) => SensorInput::PcdDir(p),
+                    (SourceKindName::KittiDir, _) => SensorInput::KittiDir(p),
+                    (k, _) => SensorInput::Unsupported(format!(
+                        "`{}` sources of a {} are not read by `solve` yet",
+                        k.key(),
+                        s.kind.key()
+                    )),
+                }
+            }
+            None => SensorInput::Unsupported("no source".into()),
+        };
+        inputs.sensors.push((name, input));
+    }
+    inputs.truth_calib = sim_files.map(|f| f.truth_calib.clone());
+    Ok(inputs)
+}
+
+/// Opens an event input as a stream.
+pub fn open_events(input: &SensorInput) -> Result<Box<dyn EventStream>, PipelineError> {
+    match input {
+        SensorInput::EventFile(p) => Ok(crate::sources::open_event_file(p)?),
+        SensorInput::EventTopic { bag, topic } => {
+            Ok(crate::sources::bag_event_stream::open_bag_event_stream(bag, topic)?)
+        }
+        SensorInput::Unsupported(why) => Err(PipelineError::Input(why.clone())),
+        other => Err(PipelineError::Input(format!(
+            "{other:?} is not an event source"
+        ))),
+    }
+}
+
+/// Reads the events with `t0_ns ≤ t < t1_ns` of each span (sorted, non-overlapping), one
+/// sequential pass with forward seeks: one chunk per span.
+pub fn read_event_spans(
+    stream: &mut dyn EventStream,
+    spans: &[(i64, i64)],
+) -> Result<Vec<EventChunk>, SourceError> {
+    let mut out = Vec::with_capacity(spans.len());
+    let mut chunk = EventChunk::default();
+    let mut pending = EventChunk::default();
+    for &(t0, t1) in spans {
+        let mut span = EventChunk::default();
+        // events left over from the previous read that fall into this span
+        append_range(&mut span, &pending, t0, t1);
+        let pending_end = pending.t_ns.last().copied().unwrap_or(i64::MIN);
+        if pending_end < t1 {
+            if pending_end < t0 {
+                stream.seek(t0)?;
+            }
+            pending.clear();
+            while stream.read_chunk(&mut chunk)? {
+                append_range(&mut span, &chunk, t0, t1);
+                if chunk.t_ns.last().is_some_and(|&t| t >= t1) {
+                    pending = std::mem::take(&mut chunk);
+                    break;
+                }
+            }
+        }
+        out.push(span);
+    }
+    Ok(out)
+}
+
+/// Appends the events of `src` with `t0 ≤ t < t1` (a filter, not a bisection: readers may
+/// deliver slightly out-of-order timestamps, which the line detector reports on its own).
+fn append_range(dst: &mut EventChunk, src: &EventChunk, t0: i64, t1: i64) {
+    for i in 0..src.len() {
+        let t = src.t_ns[i];
+        if t >= t0 && t < t1 {
+            dst.push(src.x[i], src.y[i], t, src.polarity[i]);
+        }
+    }
+}
+
+/// The scans of a lidar input, each with its file, in order.
+pub fn lidar_scans(input: &SensorInput) -> Result<Vec<PathBuf>, PipelineError> {
+    let (dir, ext) = match input {
+        SensorInput::PcdDir(d) => (d, "pcd"),
+        SensorInput::KittiDir(d) => (d, "bin"),
+        SensorInput::Unsupported(why) => return Err(PipelineError::Input(why.clone())),
+        other => {
+            return Err(PipelineError::Input(format!(
+                "{other:?} is not a lidar source"
+            )));
+        }
+    };
+    let entries = std::fs::read_dir(dir).map_err(|e| SourceError::io(dir, e))?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case(ext)))
+        .collect();
+    files.sort();
+    Ok(files)
+}
+
+/// Reads one scan.
+pub fn read_scan(path: &Path) -> Result<PointCloud, SourceError> {
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("bin")) {
+        crate::sources::kitti_bin::read_kitti_bin(path)
+    } else {
+        crate::sources::pcd::read_pcd(path)
+    }
+}

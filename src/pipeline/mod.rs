@@ -1,0 +1,602 @@
+//! `rigcal solve` as a library call: the data path of DESIGN.md executed for one rig file —
+//! plan → sources → extract → init → graph → solve → report — as plain function calls.
+//!
+//! [`calibrate`] runs, in order:
+//! 1. **inputs**: every sensor's files (simulating `simulate` sources into the cache first);
+//! 2. **lidar**: the target's faces in every scan of a `planes` capture, each giving a view
+//!    instant (`lidar_views`);
+//! 3. **views**: the instants at which all sensors observe one target pose (`views`);
+//! 4. **cameras**: per camera, event windows at the instants → lines → matched to the
+//!    target model → a bundle adjustment of that camera alone (`camera_views`, `rig_graph`);
+//! 5. **rig**: camera-to-camera poses from the views seen together (consensus over the
+//!    target's symmetries), lidar-to-camera by the certified SDP (`rig_init`);
+//! 6. **joint**: one robust Levenberg–Marquardt over every intrinsic, extrinsic and target
+//!    pose, outlier rejection, covariance and observability;
+//! 7. **output**: the calibrated rig file with σ, residual statistics and provenance.
+//!
+//! What cannot be estimated is collected in [`Calibration::incomplete`] with the reason; the
+//! rest is still solved. Progress goes through [`Progress`] so the CLI can draw bars and a
+//! library user can ignore it.
+
+pub mod camera_views;
+pub mod inputs;
+pub mod lidar_views;
+pub mod output;
+pub mod rig_graph;
+pub mod rig_init;
+pub mod symmetry;
+pub mod views;
+
+use std::collections::BTreeMap;
+
+use nalgebra::DVector;
+
+use crate::config::{CaptureUse, LoadedRig, TargetShape as ConfigShape};
+use crate::geometry::SE3;
+use crate::geometry::camera::{CameraModel, CameraModelKind};
+use crate::init::target_model::TargetModel;
+use crate::lidar::target_faces::TargetShape as LidarShape;
+use crate::plan::Plan;
+use crate::report::calib_file::CalibFile;
+use crate::solve::SolverOptions;
+
+use camera_views::CameraView;
+use lidar_views::{LidarTargetView, LidarViewOptions, ViewCone};
+use rig_graph::{GraphCamera, GraphLidar, LineObs, RigGraph};
+use views::{ViewInstant, pick_instants};
+
+/// Why a calibration could not run at all (partial failures go to
+/// [`Calibration::incomplete`] instead).
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    /// A recording could not be read.
+    #[error(transparent)]
+    Source(#[from] crate::sources::SourceError),
+    /// A source is missing or of a kind `solve` cannot use.
+    #[error("{0}")]
+    Input(String),
+    /// The simulator could not produce a simulated source.
+    #[error("simulating the rig's recording: {0}")]
+    Simulation(String),
+    /// A solve failed.
+    #[error("solve: {0}")]
+    Solve(String),
+    /// Nothing at all could be estimated.
+    #[error("nothing could be calibrated:\n  - {}", .0.join("\n  - "))]
+    NothingEstimated(Vec<String>),
+    /// The result could not be written as a calib file.
+    #[error(transparent)]
+    Output(#[from] crate::report::calib_file::CalibError),
+}
+
+/// Receives progress. Every method has a no-op default.
+pub trait Progress: Sync {
+    /// A stage starts; `total` work units when known.
+    fn stage(&self, _name: &str, _total: Option<u64>) {}
+    /// `n` units of the current stage are done.
+    fn advance(&self, _n: u64) {}
+    /// The current stage ended, with a one-line summary.
+    fn finish(&self, _summary: &str) {}
+    /// A message (a warning, a detail in verbose mode).
+    fn message(&self, _text: &str) {}
+}
+
+/// Progress that goes nowhere.
+pub struct NoProgress;
+impl Progress for NoProgress {}
+
+/// Options of [`calibrate`].
+#[derive(Clone, Debug)]
+pub struct PipelineOptions {
+    /// Views per `lines` capture at most. Default 30.
+    pub max_views: usize,
+    /// Line point noise, pixels (σ of the line-reprojection residual). Default 0.5.
+    pub sigma_px: f64,
+    /// Lidar range noise, metres (σ of the point-to-plane residual). Default 0.01.
+    pub sigma_m: f64,
+    /// Lidar points per target face and view used in the joint solve. Default 60.
+    pub points_per_face: usize,
+}
+
+impl Default for PipelineOptions {
+    fn default() -> Self {
+        PipelineOptions {
+            max_views: 30,
+            sigma_px: 0.5,
+            sigma_m: 0.01,
+            points_per_face: 60,
+        }
+    }
+}
+
+/// One camera's result of the per-camera stage.
+#[derive(Clone, Debug)]
+pub struct CameraStage {
+    /// Sensor name.
+    pub name: String,
+    /// Model.
+    pub kind: CameraModelKind,
+    /// Intrinsics after the camera's own bundle adjustment.
+    pub params: DVector<f64>,
+    /// Fixed parameter indices.
+    pub fixed: Vec<usize>,
+    /// `T_cam_target` per view.
+    pub poses: BTreeMap<u32, SE3>,
+    /// Matched lines: `(view, model line, pixels)`.
+    pub lines: Vec<(u32, usize, Vec<nalgebra::Vector2<f64>>)>,
+    /// Views tried, views matched.
+    pub views_tried: usize,
+    /// RMS of its line residuals after its own adjustment, px.
+    pub rms_px: f64,
+}
+
+/// A finished calibration.
+#[derive(Debug)]
+pub struct Calibration {
+    /// The calibrated rig file.
+    pub calib: CalibFile,
+    /// What could not be estimated, and why.
+    pub incomplete: Vec<String>,
+    /// Warnings (observability, certificates, rejected data).
+    pub warnings: Vec<String>,
+    /// The full text summary (what `rigcal solve` prints).
+    pub report: String,
+    /// The simulator's truth, when the rig is simulated.
+    pub truth: Option<CalibFile>,
+}
+
+/// The lidar-side target shape of a config target.
+fn lidar_shape(shape: &ConfigShape) -> Option<LidarShape> {
+    match *shape {
+        ConfigShape::Box { size_m } => Some(LidarShape::Box { size_m }),
+        ConfigShape::Checkerboard {
+            inner_corners,
+            square_m,
+        } => Some(LidarShape::Board {
+            width_m: (inner_corners[0] + 1) as f64 * square_m,
+            height_m: (inner_corners[1] + 1) as f64 * square_m,
+        }),
+        ConfigShape::Lines { .. } => None,
+    }
+}
+
+/// Runs the whole calibration of a validated rig file (see the module documentation).
+pub fn calibrate(
+    loaded: &LoadedRig,
+    options: &PipelineOptions,
+    progress: &dyn Progress,
+) -> Result<Calibration, PipelineError> {
+    let plan = Plan::new(loaded);
+    let rig = &loaded.rig;
+    let mut incomplete = plan.problems.clone();
+    let mut warnings = Vec::new();
+
+    // 1. inputs
+    progress.stage("inputs", None);
+    let inputs = inputs::resolve_inputs(loaded, &|m| progress.message(m))?;
+    progress.finish(&format!("inputs: {} sensors", inputs.sensors.len()));
+
+    let Some(shape) = rig.target.as_ref().and_then(|t| t.shape()) else {
+        return Err(PipelineError::NothingEstimated(incomplete));
+    };
+    let model = TargetModel::from_shape(&shape);
+    let symmetries = symmetry::line_symmetries(&model.lines, 1e-6);
+
+    // 2. lidar target views per capture
+    let mut lidar_views: BTreeMap<(usize, usize), Vec<LidarTargetView>> = BTreeMap::new();
+    if let Some(lshape) = lidar_shape(&shape) {
+        for (li, l) in rig.lidar.iter().enumerate() {
+            let lp = &plan.lidars[li];
+            let Some(input) = inputs.get(&lp.name) else {
+                continue;
+            };
+            for (ci, c) in plan.captures.iter().enumerate() {
+                if !(c.uses.contains(&CaptureUse::Planes) && c.sensors.contains(&lp.name)) {
+                    continue;
+                }
+                let files = inputs::lidar_scans(input)?;
+                progress.stage(&format!("lidar {} ({})", lp.name, c.name), None);
+                let opts = LidarViewOptions {
+                    min_range_m: l.min_range_m(),
+                    max_range_m: l.max_range_m(),
+                    cones: view_cones(&plan, lp),
+                    max_duration_ns: 20_000_000,
+                };
+                let span = span_ns(c.span_s);
+                let found = lidar_views::lidar_target_views(&files, span, &lshape, &opts)?;
+                progress.finish(&format!(
+                    "lidar {}: target in {} of {} scans of `{}`",
+                    lp.name,
+                    found.len(),
+                    files.len(),
+                    c.name
+                ));
+                if found.is_empty() {
+                    incomplete.push(format!(
+                        "lidar `{}`: the target was not found in any scan of capture `{}`",
+                        lp.name, c.name
+                    ));
+                }
+                lidar_views.insert((li, ci), found);
+            }
+        }
+    }
+
+    // 3. view instants
+    let window_ns = rig
+        .event_camera
+        .iter()
+        .map(|c| (c.line_detection.window_ms() * 1e6) as i64)
+        .max()
+        .unwrap_or(50_000_000);
+    let mut instants: Vec<ViewInstant> = Vec::new();
+    let mut view_lidar: BTreeMap<u32, (usize, usize, usize)> = BTreeMap::new();
+    for (ci, c) in plan.captures.iter().enumerate() {
+        if !c.uses.contains(&CaptureUse::Lines) {
+            continue;
+        }
+        let lidar_key = lidar_views
+            .iter()
+            .find(|((_, cc), v)| *cc == ci && !v.is_empty())
+            .map(|(k, _)| *k);
+        let cand: Option<Vec<i64>> =
+            lidar_key.map(|k| lidar_views[&k].iter().map(|v| v.t_ns).collect());
+        let picks = pick_instants(
+            span_ns(c.span_s),
+            cand.as_deref(),
+            options.max_views,
+            window_ns,
+            window_ns / 2,
+        );
+        for (t, lv) in picks {
+            let view = instants.len() as u32;
+            if let (Some((li, cc)), Some(i)) = (lidar_key, lv) {
+                view_lidar.insert(view, (li, cc, i));
+            }
+            instants.push(ViewInstant {
+                view,
+                t_ns: t,
+                capture: ci,
+                lidar_view: lv,
+            });
+        }
+    }
+
+    // 4. cameras
+    let mut stages: Vec<CameraStage> = Vec::new();
+    for cam in &plan.cameras {
+        match camera_stage(loaded, &plan, cam, &inputs, &instants, &model, options, progress) {
+            Ok(s) => stages.push(s),
+            Err(why) => incomplete.push(format!("camera `{}`: {why}", cam.name)),
+        }
+    }
+    if stages.is_empty() {
+        return Err(PipelineError::NothingEstimated(incomplete));
+    }
+
+    // 5. rig: cameras relative to one anchor camera, lidars by the SDP
+    progress.stage("rig", None);
+    let rig_init = rig_init::initialise_rig(
+        &plan,
+        &stages,
+        &symmetries,
+        &model,
+        &lidar_views,
+        &view_lidar,
+        lidar_shape(&shape).as_ref(),
+        &mut incomplete,
+        &mut warnings,
+    );
+    progress.finish(&rig_init.summary);
+
+    // 6. joint
+    progress.stage("joint solve", None);
+    let mut graph = RigGraph {
+        sigma_px: options.sigma_px,
+        sigma_m: options.sigma_m,
+        loss: (rig.solve.loss_kind(), rig.solve.loss_scale()),
+        ..RigGraph::default()
+    };
+    let mut camera_index = BTreeMap::new();
+    for s in &stages {
+        let Some(t_ref_cam) = rig_init.t_ref_sensor.get(&s.name) else {
+            continue;
+        };
+        camera_index.insert(s.name.clone(), graph.cameras.len());
+        graph.cameras.push(GraphCamera {
+            name: s.name.clone(),
+            kind: s.kind,
+            params: s.params.clone(),
+            fixed: s.fixed.clone(),
+            t_rig_cam: (s.name != plan.reference).then_some(*t_ref_cam),
+            extrinsic_fixed: false,
+        });
+    }
+    for l in &plan.lidars {
+        if let Some(t) = rig_init.t_ref_sensor.get(&l.name) {
+            graph.lidars.push(GraphLidar {
+                name: l.name.clone(),
+                t_rig_lidar: (!l.is_reference).then_some(*t),
+            });
+        }
+    }
+    // gauge: when no sensor in the graph is the reference, hold the anchor camera
+    let reference_in_graph = graph.cameras.iter().any(|c| c.t_rig_cam.is_none())
+        || graph.lidars.iter().any(|l| l.t_rig_lidar.is_none());
+    if !reference_in_graph && let Some(c) = graph.cameras.first_mut() {
+        c.extrinsic_fixed = true;
+        warnings.push(format!(
+            "the reference `{}` is not in the solve; `{}` is held at its initial pose",
+            plan.reference, c.name
+        ));
+    }
+    graph.target_poses = rig_init.t_ref_target.clone();
+    for s in &stages {
+        let Some(&ci) = camera_index.get(&s.name) else {
+            continue;
+        };
+        for (view, j, pts) in &s.lines {
+            let sym = rig_init.symmetry.get(&(s.name.clone(), *view)).copied().unwrap_or(0);
+            let Some(jj) = symmetry::map_line(&model.lines, &symmetries[sym], *j, 1e-6) else {
+                continue;
+            };
+            graph.lines.push(LineObs {
+                camera: ci,
+                view: *view,
+                model: model.lines[jj],
+                points: pts.clone(),
+            });
+        }
+    }
+    rig_init::add_plane_observations(
+        &mut graph,
+        &plan,
+        &lidar_views,
+        &view_lidar,
+        lidar_shape(&shape).as_ref(),
+        options.points_per_face,
+    );
+    let solver = solver_options(rig);
+    let solution = graph.solve(&solver)?;
+    graph.update_from(&solution.problem);
+    progress.finish(&format!(
+        "joint solve: {} line and {} plane residual blocks, {} → {} cost, {}",
+        graph.lines.len(),
+        graph.planes.len(),
+        output::fmt_sig(solution.summary.initial_cost),
+        output::fmt_sig(solution.summary.final_cost),
+        solution.summary.termination
+    ));
+
+    // 7. output
+    let truth = match &inputs.truth_calib {
+        Some(p) => Some(CalibFile::read(p)?),
+        None => None,
+    };
+    let out = output::build_calibration(
+        loaded,
+        &plan,
+        &graph,
+        &solution,
+        &stages,
+        &rig_init,
+        incomplete,
+        warnings,
+        truth,
+        &inputs.provenance_paths(),
+    )?;
+    Ok(out)
+}
+
+fn span_ns(span_s: [f64; 2]) -> (i64, i64) {
+    ((span_s[0] * 1e9).round() as i64, (span_s[1] * 1e9).round() as i64)
+}
+
+/// The rig's `[solve]` options as solver options.
+pub fn solver_options(rig: &crate::config::RigFile) -> SolverOptions {
+    SolverOptions {
+        max_iterations: rig.solve.max_iterations() as usize,
+        function_tolerance: rig.solve.function_tolerance(),
+        gradient_tolerance: rig.solve.gradient_tolerance(),
+        parameter_tolerance: rig.solve.parameter_tolerance(),
+        ..SolverOptions::default()
+    }
+}
+
+/// Crop cones for a lidar's scans: one per paired camera with an extrinsic guess, the
+/// camera's field of view plus 10°, in the lidar frame.
+fn view_cones(plan: &Plan, lidar: &crate::plan::LidarPlan) -> Vec<ViewCone> {
+    let to_se3 = |g: Option<([f64; 3], [f64; 3])>| g.map(|(x, r)| SE3::from_xyz_rpy_deg(x, r));
+    let t_ref_lidar = if lidar.is_reference {
+        Some(SE3::IDENTITY)
+    } else {
+        to_se3(lidar.extrinsic_guess)
+    };
+    let Some(t_ref_lidar) = t_ref_lidar else {
+        return Vec::new();
+    };
+    let mut cones = Vec::new();
+    for c in plan.cameras.iter().filter(|c| lidar.cameras.contains(&c.name)) {
+        let t_ref_cam = if c.is_reference {
+            Some(SE3::IDENTITY)
+        } else {
+            to_se3(c.extrinsic_guess)
+        };
+        let (Some(t_ref_cam), Some(f)) = (t_ref_cam, c.guess[0].or(c.guess[1])) else {
+            return Vec::new(); // one camera without a guess: no crop at all
+        };
+        let t_lidar_cam = t_ref_lidar.inverse().compose(&t_ref_cam);
+        let [w, h] = c.resolution.map(|v| v as f64);
+        let half = (0.5 * w.hypot(h) / f).atan() + 10f64.to_radians();
+        cones.push(ViewCone {
+            origin: *t_lidar_cam.translation(),
+            axis: t_lidar_cam.rotation().act(&nalgebra::Vector3::z()),
+            cos_half_angle: half.min(std::f64::consts::FRAC_PI_2).cos(),
+        });
+    }
+    cones
+}
+
+/// The camera stage of one camera (see the module documentation); `Err` says why the camera
+/// could not be calibrated.
+#[allow(clippy::too_many_arguments)]
+fn camera_stage(
+    loaded: &LoadedRig,
+    plan: &Plan,
+    cam: &crate::plan::CameraPlan,
+    inputs: &inputs::Inputs,
+    instants: &[ViewInstant],
+    model: &TargetModel,
+    options: &PipelineOptions,
+    progress: &dyn Progress,
+) -> Result<CameraStage, String> {
+    let input = inputs.get(&cam.name).ok_or("no input")?;
+    let [w, h] = cam.resolution;
+    let mut params = DVector::zeros(cam.parameters.len());
+    for (i, name) in cam.parameters.iter().enumerate() {
+        params[i] = match (*name, cam.guess[i]) {
+            (_, Some(v)) => v,
+            ("cx", None) => (w as f64 - 1.0) / 2.0,
+            ("cy", None) => (h as f64 - 1.0) / 2.0,
+            _ => 0.0,
+        };
+    }
+    match (cam.guess[0], cam.guess[1]) {
+        (Some(_), Some(_)) => {}
+        (Some(f), None) => params[1] = f,
+        (None, Some(f)) => params[0] = f,
+        (None, None) => {
+            return Err("no focal-length guess (`guess = { fx = …, fy = … }`): matching lines \
+                        to the target needs one"
+                .into());
+        }
+    }
+    let guess_camera = cam
+        .model
+        .build(params.as_slice())
+        .map_err(|e| format!("the guess is not a valid camera: {e}"))?;
+    let ev = loaded
+        .rig
+        .event_camera
+        .iter()
+        .find(|c| c.name.as_str() == cam.name)
+        .ok_or("only event cameras are calibrated by `solve` so far (frame cameras: planned)")?;
+    let line_params = crate::events::LineParams::from_config(&ev.line_detection, w, h);
+    let window_ns = (ev.line_detection.window_ms() * 1e6) as i64;
+    let mine: Vec<(u32, i64)> = instants
+        .iter()
+        .filter(|v| plan.captures[v.capture].sensors.contains(&cam.name))
+        .map(|v| (v.view, v.t_ns))
+        .collect();
+    progress.stage(&format!("lines {}", cam.name), Some(mine.len() as u64));
+    let views: Vec<CameraView> = camera_views::camera_views(
+        input,
+        &mine,
+        window_ns,
+        &line_params,
+        &guess_camera,
+        model,
+        &|n| progress.advance(n),
+    )
+    .map_err(|e| e.to_string())?;
+    let matched: Vec<&CameraView> = views
+        .iter()
+        .filter(|v| v.matched.is_some() && v.lines.len() >= 4)
+        .collect();
+    let detected: usize = views.iter().map(|v| v.detected).sum();
+    progress.finish(&format!(
+        "lines {}: {} lines in {} windows, target matched in {} views",
+        cam.name,
+        detected,
+        views.len(),
+        matched.len()
+    ));
+    if matched.len() < 3 {
+        let why: Vec<String> = views
+            .iter()
+            .filter_map(|v| v.failure.clone())
+            .take(3)
+            .collect();
+        return Err(format!(
+            "the target was matched in {} of {} views, at least 3 are needed (first reasons: {})",
+            matched.len(),
+            views.len(),
+            if why.is_empty() { "too few lines".to_string() } else { why.join("; ") }
+        ));
+    }
+    let fixed: Vec<usize> = cam
+        .fixed
+        .iter()
+        .filter_map(|f| cam.parameters.iter().position(|p| p == f))
+        .collect();
+    let mut graph = RigGraph {
+        cameras: vec![GraphCamera {
+            name: cam.name.clone(),
+            kind: cam.model,
+            params,
+            fixed: fixed.clone(),
+            t_rig_cam: None,
+            extrinsic_fixed: false,
+        }],
+        sigma_px: options.sigma_px,
+        sigma_m: options.sigma_m,
+        loss: (loaded.rig.solve.loss_kind(), loaded.rig.solve.loss_scale()),
+        ..RigGraph::default()
+    };
+    for v in &matched {
+        if let Some(t) = camera_views::view_pose(v) {
+            graph.target_poses.insert(v.view, t);
+        }
+        for (j, pts) in &v.lines {
+            graph.lines.push(LineObs {
+                camera: 0,
+                view: v.view,
+                model: model.lines[*j],
+                points: pts.clone(),
+            });
+        }
+    }
+    progress.stage(&format!("adjust {}", cam.name), None);
+    let sol = graph
+        .solve(&solver_options(&loaded.rig))
+        .map_err(|e| e.to_string())?;
+    graph.update_from(&sol.problem);
+    let kept: Vec<f64> = sol
+        .line_rms_px
+        .iter()
+        .enumerate()
+        .filter(|(i, r)| r.is_finite() && !sol.rejected_lines.contains(i))
+        .map(|(_, r)| r * r)
+        .collect();
+    let rms = (kept.iter().sum::<f64>() / kept.len().max(1) as f64).sqrt();
+    progress.finish(&format!(
+        "adjust {}: {} views, {} lines ({} rejected), RMS {:.3} px, {}",
+        cam.name,
+        graph.target_poses.len(),
+        graph.lines.len(),
+        sol.rejected_lines.len(),
+        rms,
+        sol.summary.termination
+    ));
+    let lines = graph
+        .lines
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !sol.rejected_lines.contains(i))
+        .filter_map(|(_, o)| {
+            let j = model.lines.iter().position(|m| *m == o.model)?;
+            Some((o.view, j, o.points.clone()))
+        })
+        .collect();
+    let _ = guess_camera.params();
+    Ok(CameraStage {
+        name: cam.name.clone(),
+        kind: cam.model,
+        params: graph.cameras[0].params.clone(),
+        fixed,
+        poses: graph.target_poses.clone(),
+        lines,
+        views_tried: views.len(),
+        rms_px: rms,
+    })
+}

@@ -1,0 +1,433 @@
+//! The solve's results as a calibrated rig file and as the text summary `rigcal solve` prints.
+//!
+//! σ come from the covariance of the reduced (Schur) information matrix, scaled by the a
+//! posteriori variance factor `2·cost/(m − n)` so that they reflect the residuals actually
+//! seen rather than the assumed noise. Provenance holds the rig file's SHA-256 and every input
+//! file's (simulated inputs are named `simulated/<file>`, so the output does not depend on
+//! where the cache lives).
+
+use std::fmt::Write;
+use std::io::Read;
+
+use sha2::{Digest, Sha256};
+
+use super::rig_graph::{GraphSolution, RigGraph};
+use super::rig_init::RigInit;
+use super::{Calibration, CameraStage, PipelineError};
+use crate::config::LoadedRig;
+use crate::geometry::SE3;
+use crate::graph::Key;
+use crate::plan::Plan;
+use crate::report::calib_file::{
+    CalibFile, CameraCalib, CameraKind, CaptureSpan, Extrinsic, InputFile, LidarCalib,
+    Provenance, ResidualStats, SolverStats, StereoPair, INTRINSIC_NAMES,
+};
+use crate::report::named_values::NamedValues;
+use crate::solve::{CovarianceOptions, ObservabilityOptions, covariance, observability};
+
+/// A number with 4 significant digits, for summaries.
+pub fn fmt_sig(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let digits = (3 - x.abs().log10().floor() as i32).max(0) as usize;
+    format!("{x:.digits$}")
+}
+
+fn sha256_file(path: &std::path::Path) -> std::io::Result<(String, u64)> {
+    let mut f = std::fs::File::open(path)?;
+    let mut h = Sha256::new();
+    let mut buf = vec![0u8; 1 << 20];
+    let mut n = 0u64;
+    loop {
+        let k = f.read(&mut buf)?;
+        if k == 0 {
+            break;
+        }
+        h.update(&buf[..k]);
+        n += k as u64;
+    }
+    Ok((hex(&h.finalize()), n))
+}
+
+fn hex(b: &[u8]) -> String {
+    b.iter().map(|x| format!("{x:02x}")).collect()
+}
+
+/// Inputs for provenance: files hashed; a folder as the hash of its files' hashes in name order.
+fn input_files(loaded: &LoadedRig, inputs: &[(String, std::path::PathBuf, bool)]) -> Vec<InputFile> {
+    let mut out = Vec::new();
+    for (_, path, simulated) in inputs {
+        let shown = if *simulated {
+            format!(
+                "simulated/{}",
+                path.file_name().map(|f| f.to_string_lossy()).unwrap_or_default()
+            )
+        } else {
+            path.strip_prefix(&loaded.base_dir)
+                .unwrap_or(path)
+                .display()
+                .to_string()
+        };
+        let hashed = if path.is_dir() {
+            let mut files: Vec<_> = std::fs::read_dir(path)
+                .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+                .unwrap_or_default();
+            files.sort();
+            let mut h = Sha256::new();
+            let mut total = 0;
+            for f in files.iter().filter(|f| f.is_file()) {
+                if let Ok((s, n)) = sha256_file(f) {
+                    h.update(s.as_bytes());
+                    total += n;
+                }
+            }
+            Some((hex(&h.finalize()), total))
+        } else {
+            sha256_file(path).ok()
+        };
+        if let Some((sha256, bytes)) = hashed {
+            out.push(InputFile {
+                path: shown,
+                sha256,
+                bytes,
+            });
+        }
+    }
+    out
+}
+
+fn stats(sensor: &str, factor: &str, unit: &str, values: &[f64], outliers: u64) -> ResidualStats {
+    let mut abs: Vec<f64> = values.iter().map(|v| v.abs()).filter(|v| v.is_finite()).collect();
+    abs.sort_by(f64::total_cmp);
+    let n = abs.len();
+    ResidualStats {
+        sensor: sensor.to_string(),
+        factor: factor.to_string(),
+        unit: unit.to_string(),
+        count: n as u64,
+        rms: if n == 0 {
+            0.0
+        } else {
+            (abs.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt()
+        },
+        median_abs: if n == 0 { 0.0 } else { abs[n / 2] },
+        max_abs: abs.last().copied().unwrap_or(0.0),
+        outliers,
+    }
+}
+
+/// Builds the calib file and the text summary.
+#[allow(clippy::too_many_arguments)]
+pub fn build_calibration(
+    loaded: &LoadedRig,
+    plan: &Plan,
+    graph: &RigGraph,
+    solution: &GraphSolution,
+    stages: &[CameraStage],
+    rig_init: &RigInit,
+    incomplete: Vec<String>,
+    mut warnings: Vec<String>,
+    truth: Option<CalibFile>,
+    input_paths: &[(String, std::path::PathBuf, bool)],
+) -> Result<Calibration, PipelineError> {
+    let rig_sha256 = hex(&Sha256::digest(loaded.text.as_bytes()));
+    let provenance = Provenance {
+        rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
+        rig_file: loaded
+            .path
+            .file_name()
+            .map(|f| f.to_string_lossy().to_string())
+            .unwrap_or_default(),
+        rig_sha256,
+        truth: false,
+        inputs: input_files(loaded, input_paths),
+        captures: plan
+            .captures
+            .iter()
+            .map(|c| CaptureSpan {
+                name: c.name.clone(),
+                span_s: c.span_s,
+            })
+            .collect(),
+    };
+    let mut calib = CalibFile::new(&plan.rig, &plan.reference, provenance);
+
+    // covariance of every calibration variable, scaled by the variance factor
+    let problem = &solution.problem;
+    let mut keys: Vec<Key> = Vec::new();
+    for c in &graph.cameras {
+        keys.push(Key::intrinsics(&c.name));
+        if c.t_rig_cam.is_some() && !c.extrinsic_fixed {
+            keys.push(Key::extrinsic(&c.name));
+        }
+    }
+    for l in &graph.lidars {
+        if l.t_rig_lidar.is_some() {
+            keys.push(Key::extrinsic(&l.name));
+        }
+    }
+    let m = solution.summary.num_residuals as f64;
+    let n = solution.summary.num_effective_parameters as f64;
+    let variance_factor = if m > n {
+        (2.0 * solution.summary.final_cost / (m - n)).max(0.0)
+    } else {
+        1.0
+    };
+    let cov = match covariance(problem, &keys, &CovarianceOptions::default()) {
+        Ok(c) => Some(c),
+        Err(e) => {
+            warnings.push(format!("no σ: the covariance could not be computed: {e}"));
+            None
+        }
+    };
+    let sigma = |k: &Key| -> Option<Vec<f64>> {
+        cov.as_ref()?
+            .sigma(k)
+            .map(|s| s.iter().map(|v| v * variance_factor.sqrt()).collect())
+    };
+    match observability(problem, &ObservabilityOptions::default()) {
+        Ok(o) => warnings.extend(o.warnings()),
+        Err(e) => warnings.push(format!("observability could not be analysed: {e}")),
+    }
+
+    for c in &graph.cameras {
+        let p = c.params.as_slice();
+        let names = c.kind.param_names();
+        let s = sigma(&Key::intrinsics(&c.name));
+        let t_ref_cam = c.t_rig_cam.unwrap_or(SE3::IDENTITY);
+        let ext_sigma = if c.t_rig_cam.is_some() {
+            sigma(&Key::extrinsic(&c.name)).and_then(|v| v.try_into().ok())
+        } else {
+            None
+        };
+        let kind = match loaded.rig.sensor_kind(&c.name) {
+            Some(crate::config::SensorKind::FrameCamera) => CameraKind::Frame,
+            _ => CameraKind::Event,
+        };
+        calib.cameras.push(CameraCalib {
+            name: c.name.clone(),
+            kind,
+            model: c.kind.kalibr_name().to_string(),
+            resolution: plan
+                .cameras
+                .iter()
+                .find(|k| k.name == c.name)
+                .map_or([0, 0], |k| k.resolution),
+            topic: None,
+            intrinsics: NamedValues::from_pairs(&INTRINSIC_NAMES, &p[..4]),
+            intrinsics_sigma: s.as_ref().map(|s| NamedValues::from_pairs(&INTRINSIC_NAMES, &s[..4])),
+            distortion: NamedValues::from_pairs(&names[4..], &p[4..]),
+            distortion_sigma: s.as_ref().map(|s| NamedValues::from_pairs(&names[4..], &s[4..])),
+            extrinsic: Extrinsic::from_pose(&t_ref_cam, ext_sigma),
+        });
+    }
+    for l in &graph.lidars {
+        let t = l.t_rig_lidar.unwrap_or(SE3::IDENTITY);
+        let s = if l.t_rig_lidar.is_some() {
+            sigma(&Key::extrinsic(&l.name)).and_then(|v| v.try_into().ok())
+        } else {
+            None
+        };
+        calib.lidars.push(LidarCalib {
+            name: l.name.clone(),
+            topic: None,
+            extrinsic: Extrinsic::from_pose(&t, s),
+        });
+    }
+    for (l, r) in &plan.stereo {
+        if graph.cameras.iter().any(|c| &c.name == l) && graph.cameras.iter().any(|c| &c.name == r)
+        {
+            calib.stereo.push(StereoPair {
+                left: l.clone(),
+                right: r.clone(),
+            });
+        }
+    }
+    // residuals per sensor and factor
+    for (ci, c) in graph.cameras.iter().enumerate() {
+        let v: Vec<f64> = graph
+            .lines
+            .iter()
+            .zip(&solution.line_rms_px)
+            .enumerate()
+            .filter(|(i, (o, _))| o.camera == ci && !solution.rejected_lines.contains(i))
+            .map(|(_, (_, r))| *r)
+            .collect();
+        let rejected = solution
+            .rejected_lines
+            .iter()
+            .filter(|&&i| graph.lines[i].camera == ci)
+            .count();
+        calib.residuals.push(stats(&c.name, "line reprojection (RMS per line)", "px", &v, rejected as u64));
+    }
+    for (li, l) in graph.lidars.iter().enumerate() {
+        let v: Vec<f64> = graph
+            .planes
+            .iter()
+            .zip(&solution.plane_abs_m)
+            .enumerate()
+            .filter(|(i, (o, _))| o.lidar == li && !solution.rejected_planes.contains(i))
+            .map(|(_, (_, r))| *r)
+            .collect();
+        if v.is_empty() {
+            continue;
+        }
+        let rejected = solution
+            .rejected_planes
+            .iter()
+            .filter(|&&i| graph.planes[i].lidar == li)
+            .count();
+        calib.residuals.push(stats(&l.name, "point-to-plane", "m", &v, rejected as u64));
+    }
+    for (l, cert) in &rig_init.certificates {
+        warnings.push(format!("lidar `{l}` initialisation: {cert}"));
+    }
+    for i in &incomplete {
+        warnings.push(format!("not estimated: {i}"));
+    }
+    calib.warnings = warnings.clone();
+    calib.solver = Some(SolverStats {
+        termination: solution.summary.termination.to_string(),
+        iterations: solution.summary.iterations.len() as u32,
+        initial_cost: solution.summary.initial_cost,
+        final_cost: solution.summary.final_cost,
+    });
+
+    let report = summary_text(&calib, stages, solution, truth.as_ref(), &incomplete);
+    Ok(Calibration {
+        calib,
+        incomplete,
+        warnings,
+        report,
+        truth,
+    })
+}
+
+fn pm(v: f64, s: Option<f64>, prec: usize) -> String {
+    match s {
+        Some(s) => format!("{v:.prec$} ± {s:.prec$}"),
+        None => format!("{v:.prec$}"),
+    }
+}
+
+/// The text summary: per sensor every parameter ± σ (and its error against the truth when
+/// known), residuals, warnings, the solver's report.
+fn summary_text(
+    calib: &CalibFile,
+    stages: &[CameraStage],
+    solution: &GraphSolution,
+    truth: Option<&CalibFile>,
+    incomplete: &[String],
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "rig `{}`, reference `{}`", calib.rig, calib.reference);
+    for c in &calib.cameras {
+        let _ = writeln!(s, "\n{} ({} {}x{})", c.name, c.model, c.resolution[0], c.resolution[1]);
+        if let Some(st) = stages.iter().find(|st| st.name == c.name) {
+            let _ = writeln!(
+                s,
+                "  views: {} of {} windows matched, own adjustment RMS {:.3} px",
+                st.poses.len(),
+                st.views_tried,
+                st.rms_px
+            );
+        }
+        let tc = truth.and_then(|t| t.camera(&c.name));
+        let rows = c
+            .intrinsics
+            .0
+            .iter()
+            .map(|(n, v)| (n, *v, c.intrinsics_sigma.as_ref().and_then(|s| s.get(n)), tc.and_then(|t| t.intrinsics.get(n)), "px"))
+            .chain(c.distortion.0.iter().map(|(n, v)| {
+                (n, *v, c.distortion_sigma.as_ref().and_then(|s| s.get(n)), tc.and_then(|t| t.distortion.get(n)), "")
+            }));
+        for (n, v, sg, tv, unit) in rows {
+            let prec = if unit == "px" { 3 } else { 5 };
+            let _ = write!(s, "  {n:<3} {:>24} {unit}", pm(v, sg, prec));
+            if let Some(t) = tv {
+                let e = v - t;
+                let _ = write!(s, "   error {e:+.prec$}");
+                if let Some(sg) = sg.filter(|x| *x > 0.0) {
+                    let _ = write!(s, " ({:.1}σ)", e.abs() / sg);
+                }
+            }
+            let _ = writeln!(s);
+        }
+        extrinsic_lines(&mut s, &c.name, &calib.reference, &c.extrinsic, truth.and_then(|t| t.extrinsic(&c.name)));
+    }
+    for l in &calib.lidars {
+        let _ = writeln!(s, "\n{} (lidar)", l.name);
+        extrinsic_lines(&mut s, &l.name, &calib.reference, &l.extrinsic, truth.and_then(|t| t.extrinsic(&l.name)));
+    }
+    if let (Some(t), [a, b]) = (truth, &calib.cameras[..]) {
+        relative_error(&mut s, calib, t, &a.name, &b.name);
+    }
+    let _ = writeln!(s, "\nresiduals:");
+    for r in &calib.residuals {
+        let _ = writeln!(
+            s,
+            "  {:<12} {:<34} n={:<6} RMS {:.4} {u}  median {:.4} {u}  max {:.4} {u}  rejected {}",
+            r.sensor,
+            r.factor,
+            r.count,
+            r.rms,
+            r.median_abs,
+            r.max_abs,
+            r.outliers,
+            u = r.unit
+        );
+    }
+    if !calib.warnings.is_empty() {
+        let _ = writeln!(s, "\nwarnings:");
+        for w in &calib.warnings {
+            let _ = writeln!(s, "  - {w}");
+        }
+    }
+    if !incomplete.is_empty() {
+        let _ = writeln!(s, "\nINCOMPLETE: {} item(s) could not be estimated (see warnings)", incomplete.len());
+    }
+    let _ = writeln!(s, "\nsolver:\n{}", solution.summary.brief_report());
+    s
+}
+
+fn extrinsic_lines(s: &mut String, name: &str, reference: &str, e: &Extrinsic, truth: Option<&Extrinsic>) {
+    let sx = e.sigma_xyz_m;
+    let sr = e.sigma_rot_deg;
+    let _ = writeln!(
+        s,
+        "  T_{reference}_{name}: xyz [{}, {}, {}] m  rpy [{:.4}, {:.4}, {:.4}] deg{}",
+        pm(e.xyz_m[0], sx.map(|v| v[0]), 5),
+        pm(e.xyz_m[1], sx.map(|v| v[1]), 5),
+        pm(e.xyz_m[2], sx.map(|v| v[2]), 5),
+        e.rpy_deg[0],
+        e.rpy_deg[1],
+        e.rpy_deg[2],
+        sr.map(|r| format!(" (σ rot [{:.4}, {:.4}, {:.4}] deg)", r[0], r[1], r[2])).unwrap_or_default()
+    );
+    if let (Some(t), Some(a), Some(b)) = (truth, e.pose(), truth.and_then(|t| t.pose())) {
+        let d = b.inverse().compose(&a);
+        let _ = t;
+        let _ = writeln!(
+            s,
+            "  error vs truth: rotation {:.4} deg, translation {:.2} mm",
+            d.rotation().angle().to_degrees(),
+            d.translation().norm() * 1e3
+        );
+    }
+}
+
+fn relative_error(s: &mut String, calib: &CalibFile, truth: &CalibFile, a: &str, b: &str) {
+    let rel = |c: &CalibFile| -> Option<SE3> {
+        Some(c.extrinsic(a)?.pose()?.inverse().compose(&c.extrinsic(b)?.pose()?))
+    };
+    if let (Some(x), Some(y)) = (rel(calib), rel(truth)) {
+        let d = y.inverse().compose(&x);
+        let _ = writeln!(
+            s,
+            "\nstereo T_{a}_{b}: error vs truth rotation {:.4} deg, translation {:.2} mm",
+            d.rotation().angle().to_degrees(),
+            d.translation().norm() * 1e3
+        );
+    }
+}

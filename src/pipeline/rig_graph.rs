@@ -1,0 +1,368 @@
+//! The factor graph of a rig: one builder for every solve the pipeline runs — one camera
+//! alone (its own frame is the rig frame), a stereo pair, or everything jointly.
+//!
+//! Variables: `Intrinsics(camera)` (fixed parameters held constant coordinate-wise),
+//! `Extrinsic(sensor) = T_rig_sensor` for every sensor that is not the rig frame, and
+//! `TargetPose(view) = T_rig_target(view)` (eliminated by the Schur complement). Factors:
+//! line reprojection (px) for each matched line of each camera at each view, point-to-plane
+//! (m) for each lidar point on a target face. After a robust solve, factors whose residual is
+//! far beyond the robust spread of their kind are rejected and the problem is solved again.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{DVector, Vector2, Vector3};
+
+use super::PipelineError;
+use crate::geometry::SE3;
+use crate::geometry::camera::CameraModelKind;
+use crate::graph::factors::lidar_target_chain::LidarToTarget;
+use crate::graph::factors::line_reprojection::LineReprojectionFactor;
+use crate::graph::factors::point_to_plane::PointToPlaneFactor;
+use crate::graph::{Key, Loss, NoiseModel, Problem};
+use crate::solve::{SolverOptions, Summary};
+
+/// A camera in the graph.
+#[derive(Clone, Debug)]
+pub struct GraphCamera {
+    /// Sensor name.
+    pub name: String,
+    /// Model.
+    pub kind: CameraModelKind,
+    /// Intrinsics (Kalibr order).
+    pub params: DVector<f64>,
+    /// Indices of parameters held constant.
+    pub fixed: Vec<usize>,
+    /// `T_rig_cam`; `None` when this camera is the rig frame.
+    pub t_rig_cam: Option<SE3>,
+    /// Hold the extrinsic constant (gauge fixing when no sensor is the rig frame).
+    pub extrinsic_fixed: bool,
+}
+
+/// A lidar in the graph.
+#[derive(Clone, Debug)]
+pub struct GraphLidar {
+    /// Sensor name.
+    pub name: String,
+    /// `T_rig_lidar`; `None` when this lidar is the rig frame.
+    pub t_rig_lidar: Option<SE3>,
+}
+
+/// A matched line: camera, view, model line (target frame) and its observed pixels.
+#[derive(Clone, Debug)]
+pub struct LineObs {
+    /// Index into the graph's cameras.
+    pub camera: usize,
+    /// View number.
+    pub view: u32,
+    /// Model line, target frame, metres.
+    pub model: [Vector3<f64>; 2],
+    /// Observed (distorted) pixels at the view instant.
+    pub points: Vec<Vector2<f64>>,
+}
+
+/// A lidar point on a target face.
+#[derive(Clone, Debug)]
+pub struct PlaneObs {
+    /// Index into the graph's lidars.
+    pub lidar: usize,
+    /// View number.
+    pub view: u32,
+    /// The point, lidar frame.
+    pub point: Vector3<f64>,
+    /// Face normal, target frame.
+    pub normal: Vector3<f64>,
+    /// Face offset: `nᵀx + d = 0`.
+    pub d: f64,
+}
+
+/// Everything a solve needs.
+#[derive(Clone, Debug)]
+pub struct RigGraph {
+    /// Cameras.
+    pub cameras: Vec<GraphCamera>,
+    /// Lidars.
+    pub lidars: Vec<GraphLidar>,
+    /// `T_rig_target` per view.
+    pub target_poses: BTreeMap<u32, SE3>,
+    /// Line observations.
+    pub lines: Vec<LineObs>,
+    /// Plane observations.
+    pub planes: Vec<PlaneObs>,
+    /// Line point noise, px. Default 0.5.
+    pub sigma_px: f64,
+    /// Lidar range noise, m. Default 0.01.
+    pub sigma_m: f64,
+    /// Robust loss kind and scale (in σ).
+    pub loss: (crate::config::LossKind, f64),
+}
+
+impl Default for RigGraph {
+    fn default() -> Self {
+        RigGraph {
+            cameras: Vec::new(),
+            lidars: Vec::new(),
+            target_poses: BTreeMap::new(),
+            lines: Vec::new(),
+            planes: Vec::new(),
+            sigma_px: 0.5,
+            sigma_m: 0.01,
+            loss: (crate::config::LossKind::Huber, 1.0),
+        }
+    }
+}
+
+/// What a solve produced.
+pub struct GraphSolution {
+    /// The solved problem (values, for covariance).
+    pub problem: Problem,
+    /// The solver's summary of the last solve.
+    pub summary: Summary,
+    /// Line observations rejected as outliers (indices into `RigGraph::lines`).
+    pub rejected_lines: Vec<usize>,
+    /// Plane observations rejected as outliers.
+    pub rejected_planes: Vec<usize>,
+    /// Per line observation: RMS distance, px (rejected ones included).
+    pub line_rms_px: Vec<f64>,
+    /// Per plane observation: |residual|, m.
+    pub plane_abs_m: Vec<f64>,
+}
+
+const POSE_NAMES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
+
+impl RigGraph {
+    fn loss(&self) -> Result<Loss, PipelineError> {
+        use crate::config::LossKind;
+        let (kind, scale) = self.loss;
+        let l = match kind {
+            LossKind::Huber => Loss::huber(scale),
+            LossKind::Cauchy => Loss::cauchy(scale),
+            LossKind::Trivial => Ok(Loss::Trivial),
+        };
+        l.map_err(|e| PipelineError::Solve(format!("robust loss: {e}")))
+    }
+
+    /// Builds the problem of the observations not in `skip_lines` / `skip_planes`.
+    fn problem(
+        &self,
+        skip_lines: &[bool],
+        skip_planes: &[bool],
+    ) -> Result<(Problem, Vec<Option<usize>>, Vec<Option<usize>>), PipelineError> {
+        let err = |e: &dyn std::fmt::Display| PipelineError::Solve(e.to_string());
+        // a view enters only with enough observations to fix its pose: 4 lines, or 3 lines
+        // and lidar points, or lidar points on 3 faces' worth (≥ 30 points)
+        let mut per_view: BTreeMap<u32, (usize, usize)> = BTreeMap::new();
+        for (i, o) in self.lines.iter().enumerate() {
+            if !skip_lines[i] && o.points.len() >= 2 {
+                per_view.entry(o.view).or_default().0 += 1;
+            }
+        }
+        for (i, o) in self.planes.iter().enumerate() {
+            if !skip_planes[i] {
+                per_view.entry(o.view).or_default().1 += 1;
+            }
+        }
+        let usable = |v: &u32| {
+            per_view
+                .get(v)
+                .is_some_and(|&(l, pl)| l >= 4 || (l >= 3 && pl >= 10) || pl >= 30)
+        };
+        let mut p = Problem::new();
+        for c in &self.cameras {
+            let key = Key::intrinsics(&c.name);
+            p.insert(key.clone(), c.params.clone());
+            p.set_coordinate_names(&key, c.kind.param_names())
+                .map_err(|e| err(&e))?;
+            if !c.fixed.is_empty() {
+                p.set_constant_coordinates(&key, &c.fixed)
+                    .map_err(|e| err(&e))?;
+            }
+            if let Some(t) = c.t_rig_cam {
+                let k = Key::extrinsic(&c.name);
+                p.insert(k.clone(), t);
+                p.set_coordinate_names(&k, &POSE_NAMES).map_err(|e| err(&e))?;
+                if c.extrinsic_fixed {
+                    p.set_constant(&k).map_err(|e| err(&e))?;
+                }
+            }
+        }
+        for l in &self.lidars {
+            if let Some(t) = l.t_rig_lidar {
+                let k = Key::extrinsic(&l.name);
+                p.insert(k.clone(), t);
+                p.set_coordinate_names(&k, &POSE_NAMES).map_err(|e| err(&e))?;
+            }
+        }
+        for (&v, t) in &self.target_poses {
+            if !usable(&v) {
+                continue;
+            }
+            let k = Key::TargetPose(v);
+            p.insert(k.clone(), *t);
+            p.set_eliminated(&k).map_err(|e| err(&e))?;
+        }
+        let loss = self.loss()?;
+        let px = NoiseModel::isotropic(self.sigma_px).map_err(|e| err(&e))?;
+        let m = NoiseModel::isotropic(self.sigma_m).map_err(|e| err(&e))?;
+        let mut line_block = vec![None; self.lines.len()];
+        for (i, o) in self.lines.iter().enumerate() {
+            if skip_lines[i] || !self.target_poses.contains_key(&o.view) || !usable(&o.view) {
+                continue;
+            }
+            let c = &self.cameras[o.camera];
+            let f = LineReprojectionFactor::new(
+                c.kind,
+                Key::intrinsics(&c.name),
+                c.t_rig_cam.is_some().then(|| Key::extrinsic(&c.name)),
+                Key::TargetPose(o.view),
+                o.model,
+                o.points.clone(),
+            )
+            .map_err(|e| err(&e))?;
+            line_block[i] = Some(p.add_factor(Box::new(f), px.clone(), loss.clone()).map_err(|e| err(&e))?);
+        }
+        let mut plane_block = vec![None; self.planes.len()];
+        for (i, o) in self.planes.iter().enumerate() {
+            if skip_planes[i] || !self.target_poses.contains_key(&o.view) || !usable(&o.view) {
+                continue;
+            }
+            let l = &self.lidars[o.lidar];
+            let chain = LidarToTarget::via_reference(
+                l.t_rig_lidar.is_some().then_some(l.name.as_str()),
+                o.view,
+            );
+            let Some(f) = PointToPlaneFactor::new(o.point, o.normal, o.d, chain) else {
+                continue;
+            };
+            plane_block[i] = Some(p.add_factor(Box::new(f), m.clone(), loss.clone()).map_err(|e| err(&e))?);
+        }
+        Ok((p, line_block, plane_block))
+    }
+
+    /// Solves robustly, rejects outliers (residual RMS beyond `max(3 · 1.4826 · MAD, 2σ)` of
+    /// the kind's median), and solves again from the first solution when any were rejected.
+    pub fn solve(&self, options: &SolverOptions) -> Result<GraphSolution, PipelineError> {
+        let mut skip_l = vec![false; self.lines.len()];
+        let mut skip_p = vec![false; self.planes.len()];
+        let (mut problem, lb, pb) = self.problem(&skip_l, &skip_p)?;
+        let mut summary = crate::solve::solve(&mut problem, options)
+            .map_err(|e| PipelineError::Solve(e.to_string()))?;
+        let (lr, pr) = residuals(&problem, &lb, &pb);
+        let bad_l = outliers(&lr, self.sigma_px);
+        let bad_p = outliers(&pr, self.sigma_m);
+        if bad_l.iter().chain(&bad_p).any(|&b| b) {
+            skip_l = bad_l;
+            skip_p = bad_p;
+            let mut next = self.clone();
+            next.update_from(&problem);
+            let (mut p2, lb2, pb2) = next.problem(&skip_l, &skip_p)?;
+            summary = crate::solve::solve(&mut p2, options)
+                .map_err(|e| PipelineError::Solve(e.to_string()))?;
+            let (lr2, pr2) = residuals(&p2, &lb2, &pb2);
+            problem = p2;
+            return Ok(GraphSolution {
+                problem,
+                summary,
+                rejected_lines: indices(&skip_l),
+                rejected_planes: indices(&skip_p),
+                line_rms_px: lr2.into_iter().map(|r| r.unwrap_or(f64::NAN)).collect(),
+                plane_abs_m: pr2.into_iter().map(|r| r.unwrap_or(f64::NAN)).collect(),
+            });
+        }
+        Ok(GraphSolution {
+            problem,
+            summary,
+            rejected_lines: Vec::new(),
+            rejected_planes: Vec::new(),
+            line_rms_px: lr.into_iter().map(|r| r.unwrap_or(f64::NAN)).collect(),
+            plane_abs_m: pr.into_iter().map(|r| r.unwrap_or(f64::NAN)).collect(),
+        })
+    }
+
+    /// Copies the solved values of every variable back into this graph.
+    pub fn update_from(&mut self, problem: &Problem) {
+        let v = problem.values();
+        for c in &mut self.cameras {
+            if let Ok(p) = v.get::<DVector<f64>>(&Key::intrinsics(&c.name)) {
+                c.params = p.clone();
+            }
+            if c.t_rig_cam.is_some()
+                && let Ok(t) = v.get::<SE3>(&Key::extrinsic(&c.name))
+            {
+                c.t_rig_cam = Some(*t);
+            }
+        }
+        for l in &mut self.lidars {
+            if l.t_rig_lidar.is_some()
+                && let Ok(t) = v.get::<SE3>(&Key::extrinsic(&l.name))
+            {
+                l.t_rig_lidar = Some(*t);
+            }
+        }
+        for (view, t) in self.target_poses.iter_mut() {
+            if let Ok(s) = v.get::<SE3>(&Key::TargetPose(*view)) {
+                *t = *s;
+            }
+        }
+    }
+}
+
+fn indices(b: &[bool]) -> Vec<usize> {
+    b.iter()
+        .enumerate()
+        .filter_map(|(i, &x)| x.then_some(i))
+        .collect()
+}
+
+/// Per observation, the RMS of its raw residual (px or m), `None` when it was not in the
+/// problem or could not be evaluated.
+fn residuals(
+    p: &Problem,
+    lb: &[Option<usize>],
+    pb: &[Option<usize>],
+) -> (Vec<Option<f64>>, Vec<Option<f64>>) {
+    let eval = |b: Option<usize>| -> Option<f64> {
+        let block = &p.blocks()[b?];
+        let mut r = vec![0.0; block.factor.residual_dim()];
+        block.factor.evaluate(p.values(), &mut r, None).ok()?;
+        let n = r.len().max(1) as f64;
+        Some((r.iter().map(|x| x * x).sum::<f64>() / n).sqrt())
+    };
+    (
+        lb.iter().map(|&b| eval(b)).collect(),
+        pb.iter().map(|&b| eval(b)).collect(),
+    )
+}
+
+/// Flags values beyond `median + max(3 · 1.4826 · MAD, 2 σ)`; `None`s are never flagged.
+fn outliers(values: &[Option<f64>], sigma: f64) -> Vec<bool> {
+    let mut v: Vec<f64> = values.iter().flatten().copied().filter(|x| x.is_finite()).collect();
+    if v.len() < 8 {
+        return vec![false; values.len()];
+    }
+    v.sort_by(f64::total_cmp);
+    let med = v[v.len() / 2];
+    let mut dev: Vec<f64> = v.iter().map(|x| (x - med).abs()).collect();
+    dev.sort_by(f64::total_cmp);
+    let mad = dev[dev.len() / 2];
+    let limit = med + (3.0 * 1.4826 * mad).max(2.0 * sigma);
+    values
+        .iter()
+        .map(|x| x.is_some_and(|x| !x.is_finite() || x > limit))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn outliers_are_flagged_beyond_the_robust_spread_only() {
+        let mut v: Vec<Option<f64>> = (0..20).map(|i| Some(0.4 + 0.01 * i as f64)).collect();
+        v.push(Some(5.0));
+        v.push(None);
+        let o = outliers(&v, 0.5);
+        assert_eq!(indices(&o), vec![20]);
+        // too few to judge: nothing is flagged
+        assert!(!outliers(&[Some(1.0), Some(100.0)], 0.5).iter().any(|&b| b));
+    }
+}

@@ -1,0 +1,302 @@
+//! Initial poses of every sensor in the reference frame, from the per-camera results.
+//!
+//! - Cameras: the camera with the most views is the anchor. Every other camera's pose relative
+//!   to it comes from the views both saw, `T_anchor_cam = T_anchor_target · S · T_cam_target⁻¹`,
+//!   with the target symmetry `S` per view chosen by consensus (the candidate agreed with by
+//!   the most views, then the rotation mean and translation mean of the agreeing ones).
+//! - Lidars: the target faces of the scans taken at the views, against the anchor camera's
+//!   target poses, registered without a guess by the certified SDP (`init::solve_pose_sdp`);
+//!   the certificate goes into the summary.
+//! - The reference: when it is a lidar, `T_ref_anchor = T_anchor_lidar⁻¹`; when it is a camera,
+//!   the chain through the anchor.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::CameraStage;
+use super::lidar_views::LidarTargetView;
+use super::rig_graph::{PlaneObs, RigGraph};
+use super::symmetry::pose_distance;
+use crate::geometry::{SE3, SO3};
+use crate::init::target_model::TargetModel;
+use crate::init::{PoseTerms, solve_pose_sdp};
+use crate::lidar::target_faces::TargetShape as LidarShape;
+use crate::plan::Plan;
+
+/// What [`initialise_rig`] found.
+#[derive(Clone, Debug, Default)]
+pub struct RigInit {
+    /// `T_ref_sensor` of every sensor that could be placed.
+    pub t_ref_sensor: BTreeMap<String, SE3>,
+    /// `T_ref_target` per view.
+    pub t_ref_target: BTreeMap<u32, SE3>,
+    /// Per `(camera, view)`: index of the symmetry that maps the camera's target frame onto
+    /// the shared one.
+    pub symmetry: BTreeMap<(String, u32), usize>,
+    /// Per lidar: the SDP certificate in words.
+    pub certificates: Vec<(String, String)>,
+    /// One line for the progress output.
+    pub summary: String,
+}
+
+/// Rotation mean (chordal, projected back onto SO(3)) and translation mean.
+fn mean_pose(poses: &[SE3]) -> Option<SE3> {
+    if poses.is_empty() {
+        return None;
+    }
+    let mut m = Matrix3::zeros();
+    let mut t = Vector3::zeros();
+    for p in poses {
+        m += p.rotation().matrix();
+        t += p.translation();
+    }
+    let svd = m.svd(true, true);
+    let (u, vt) = (svd.u?, svd.v_t?);
+    let mut d = Matrix3::identity();
+    d[(2, 2)] = (u * vt).determinant().signum();
+    let r = SO3::from_matrix(&(u * d * vt))?;
+    Some(SE3::from_parts(r, t / poses.len() as f64))
+}
+
+/// `T_anchor_cam` from the common views, with the per-view symmetry choice.
+fn relative_pose(
+    anchor: &CameraStage,
+    cam: &CameraStage,
+    symmetries: &[SE3],
+) -> Option<(SE3, BTreeMap<u32, usize>, usize)> {
+    let mut cands: Vec<(u32, usize, SE3)> = Vec::new();
+    for (v, t_a) in &anchor.poses {
+        let Some(t_c) = cam.poses.get(v) else {
+            continue;
+        };
+        for (k, s) in symmetries.iter().enumerate() {
+            cands.push((*v, k, t_a.compose(s).compose(&t_c.inverse())));
+        }
+    }
+    let agree = |x: &SE3| -> Vec<(u32, usize, SE3)> {
+        let mut best: BTreeMap<u32, (f64, usize, SE3)> = BTreeMap::new();
+        for (v, k, y) in &cands {
+            let d = pose_distance(x, y, 0.1);
+            if d < 3f64.to_radians() && best.get(v).is_none_or(|b| d < b.0) {
+                best.insert(*v, (d, *k, *y));
+            }
+        }
+        best.into_iter().map(|(v, (_, k, y))| (v, k, y)).collect()
+    };
+    let (_, best) = cands
+        .iter()
+        .map(|(_, _, x)| agree(x))
+        .enumerate()
+        .max_by(|a, b| a.1.len().cmp(&b.1.len()).then(b.0.cmp(&a.0)))?;
+    let poses: Vec<SE3> = best.iter().map(|(_, _, p)| *p).collect();
+    let mean = mean_pose(&poses)?;
+    let syms = best.iter().map(|(v, k, _)| (*v, *k)).collect();
+    Some((mean, syms, best.len()))
+}
+
+/// Target planes of a view in the frame of a camera at `t_cam_target`, with the lidar's
+/// faces: point-to-plane terms for the SDP.
+fn add_view_terms(
+    terms: &mut PoseTerms,
+    view: &LidarTargetView,
+    t_cam_target: &SE3,
+    shape: &LidarShape,
+    weight: f64,
+    max_points: usize,
+) {
+    let viewpoint = t_cam_target.inverse().act(&Vector3::zeros());
+    for f in &view.faces {
+        let Some(plane) = shape.face_plane(f.normal_axis, &viewpoint) else {
+            continue;
+        };
+        let n_c = t_cam_target.rotation().act(&plane.normal);
+        let d_c = plane.d - n_c.dot(t_cam_target.translation());
+        let step = (f.points.len() / max_points.max(1)).max(1);
+        for p in f.points.iter().step_by(step) {
+            terms.add_point_to_plane(p, &n_c, d_c, weight);
+        }
+    }
+}
+
+/// Places every sensor (see the module documentation). Problems go to `incomplete` /
+/// `warnings`.
+#[allow(clippy::too_many_arguments)]
+pub fn initialise_rig(
+    plan: &Plan,
+    stages: &[CameraStage],
+    symmetries: &[SE3],
+    _model: &TargetModel,
+    lidar_views: &BTreeMap<(usize, usize), Vec<LidarTargetView>>,
+    view_lidar: &BTreeMap<u32, (usize, usize, usize)>,
+    shape: Option<&LidarShape>,
+    incomplete: &mut Vec<String>,
+    warnings: &mut Vec<String>,
+) -> RigInit {
+    let mut out = RigInit::default();
+    let Some(anchor) = stages.iter().max_by(|a, b| {
+        a.poses
+            .len()
+            .cmp(&b.poses.len())
+            .then(b.name.cmp(&a.name))
+    }) else {
+        return out;
+    };
+    // cameras relative to the anchor
+    let mut t_anchor: BTreeMap<String, SE3> = BTreeMap::new();
+    t_anchor.insert(anchor.name.clone(), SE3::IDENTITY);
+    for v in anchor.poses.keys() {
+        out.symmetry.insert((anchor.name.clone(), *v), 0);
+    }
+    let mut parts = vec![];
+    for s in stages.iter().filter(|s| s.name != anchor.name) {
+        match relative_pose(anchor, s, symmetries) {
+            Some((t, syms, n)) if n >= 2 => {
+                parts.push(format!("{}↔{} from {n} common views", anchor.name, s.name));
+                t_anchor.insert(s.name.clone(), t);
+                for (v, k) in syms {
+                    out.symmetry.insert((s.name.clone(), v), k);
+                }
+            }
+            _ => incomplete.push(format!(
+                "camera `{}`: fewer than 2 views in common with `{}` agree on their relative \
+                 pose, so it cannot be placed in the rig",
+                s.name, anchor.name
+            )),
+        }
+    }
+    // lidars relative to the anchor, by the SDP
+    for (li, l) in plan.lidars.iter().enumerate() {
+        let Some(shape) = shape else { break };
+        let mut terms = PoseTerms::new();
+        let mut n_views = 0;
+        for (view, &(lj, cc, i)) in view_lidar {
+            if lj != li {
+                continue;
+            }
+            let (Some(t_a_target), Some(lv)) = (
+                anchor.poses.get(view),
+                lidar_views.get(&(lj, cc)).and_then(|v| v.get(i)),
+            ) else {
+                continue;
+            };
+            add_view_terms(&mut terms, lv, t_a_target, shape, 1e4, 200);
+            n_views += 1;
+        }
+        if n_views == 0 {
+            if !l.is_reference || plan.lidars.len() > 0 {
+                incomplete.push(format!(
+                    "lidar `{}`: no view where both it and camera `{}` saw the target",
+                    l.name, anchor.name
+                ));
+            }
+            continue;
+        }
+        match solve_pose_sdp(&terms) {
+            Ok(sdp) => {
+                let t_anchor_lidar = SE3::from_parts(SO3::from_rotation(&sdp.rotation), sdp.translation);
+                let cert = format!("{}", sdp.certificate);
+                parts.push(format!("{}→{} SDP over {n_views} views: {cert}", l.name, anchor.name));
+                out.certificates.push((l.name.clone(), cert));
+                t_anchor.insert(l.name.clone(), t_anchor_lidar);
+            }
+            Err(e) => incomplete.push(format!("lidar `{}`: SDP initialisation: {e}", l.name)),
+        }
+    }
+    // into the reference frame
+    let Some(t_anchor_ref) = t_anchor.get(&plan.reference).copied() else {
+        warnings.push(format!(
+            "the reference `{}` could not be placed; poses are relative to `{}`",
+            plan.reference, anchor.name
+        ));
+        out.t_ref_sensor = t_anchor;
+        for (v, t) in &anchor.poses {
+            out.t_ref_target.insert(*v, *t);
+        }
+        out.summary = parts.join("; ");
+        return out;
+    };
+    let t_ref_anchor = t_anchor_ref.inverse();
+    for (name, t) in &t_anchor {
+        out.t_ref_sensor.insert(name.clone(), t_ref_anchor.compose(t));
+    }
+    // target poses: from the anchor where it saw the view, else from another placed camera
+    for s in std::iter::once(anchor).chain(stages.iter().filter(|s| s.name != anchor.name)) {
+        let Some(t_ref_cam) = out.t_ref_sensor.get(&s.name).copied() else {
+            continue;
+        };
+        for (v, t_cam_target) in &s.poses {
+            if out.t_ref_target.contains_key(v) {
+                continue;
+            }
+            let k = *out.symmetry.entry((s.name.clone(), *v)).or_insert(0);
+            out.t_ref_target
+                .insert(*v, t_ref_cam.compose(t_cam_target).compose(&symmetries[k]));
+        }
+    }
+    out.summary = if parts.is_empty() {
+        format!("rig: {} placed", anchor.name)
+    } else {
+        format!("rig: {}", parts.join("; "))
+    };
+    out
+}
+
+/// Lidar points of the target faces at each view, against the face of the shared target that
+/// faces the lidar (chosen with the current poses), at most `per_face` points per face.
+pub fn add_plane_observations(
+    graph: &mut RigGraph,
+    plan: &Plan,
+    lidar_views: &BTreeMap<(usize, usize), Vec<LidarTargetView>>,
+    view_lidar: &BTreeMap<u32, (usize, usize, usize)>,
+    shape: Option<&LidarShape>,
+    per_face: usize,
+) {
+    let Some(shape) = shape else { return };
+    for (view, &(li, cc, i)) in view_lidar {
+        let Some(t_ref_target) = graph.target_poses.get(view).copied() else {
+            continue;
+        };
+        let name = &plan.lidars[li].name;
+        let Some(gl) = graph.lidars.iter().position(|l| &l.name == name) else {
+            continue;
+        };
+        let t_ref_lidar = graph.lidars[gl].t_rig_lidar.unwrap_or(SE3::IDENTITY);
+        let Some(lv) = lidar_views.get(&(li, cc)).and_then(|v| v.get(i)) else {
+            continue;
+        };
+        let viewpoint = t_ref_target
+            .inverse()
+            .act(t_ref_lidar.translation());
+        for f in &lv.faces {
+            let Some(plane) = shape.face_plane(f.normal_axis, &viewpoint) else {
+                continue;
+            };
+            let step = (f.points.len() / per_face.max(1)).max(1);
+            for p in f.points.iter().step_by(step) {
+                graph.planes.push(PlaneObs {
+                    lidar: gl,
+                    view: *view,
+                    point: *p,
+                    normal: plane.normal,
+                    d: plane.d,
+                });
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mean_pose_of_a_symmetric_spread_is_the_centre() {
+        let c = SE3::from_xyz_rpy_deg([0.1, 0.2, 0.3], [10.0, -5.0, 30.0]);
+        let d = |x: f64| SE3::from_xyz_rpy_deg([x, 0.0, 0.0], [x * 10.0, 0.0, 0.0]);
+        let poses = [c.compose(&d(0.01)), c.compose(&d(-0.01))];
+        let m = mean_pose(&poses).expect("two poses");
+        assert!(pose_distance(&m, &c, 1.0) < 1e-6, "{m:?}");
+        assert!(mean_pose(&[]).is_none());
+    }
+}
