@@ -7,7 +7,8 @@
 //! [`lidar`] with [`lidar_presets`] (spinning multi-beam lidars), [`camera_model`] (the
 //! projection interface the cameras render through), [`event_camera`] with [`event_noise`]
 //! (edge-based event rendering, sensor non-idealities), [`seeding`] (deterministic random
-//! streams) and [`truth`] (the parameters a recording was made with).
+//! streams), [`truth`] (the parameters a recording was made with) and [`from_rig`] (a rig
+//! file's `[simulation]`, simulated sensors and target as a [`Recording`]).
 //!
 //! Time inside the simulator is `f64` seconds from the recording start; outputs carry `i64`
 //! nanoseconds.
@@ -16,6 +17,7 @@ pub mod camera_model;
 pub mod event_camera;
 pub mod event_noise;
 pub mod frame_camera;
+pub mod from_rig;
 pub mod lidar;
 pub mod lidar_presets;
 pub mod material;
@@ -33,6 +35,7 @@ pub use event_camera::{
     EventCameraConfig, EventCameraSim, EventSensorPreset, EventStats, LaserSpot,
 };
 pub use frame_camera::{FrameCameraConfig, FrameCameraSim, GrayImage};
+pub use from_rig::{FromRigError, recording_from_rig};
 pub use lidar::{LidarConfig, LidarPoint, LidarSim, LidarSweep};
 pub use lidar_presets::LidarPreset;
 pub use material::Material;

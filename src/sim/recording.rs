@@ -63,6 +63,8 @@ pub struct SimLidar {
 /// Everything needed to simulate a recording.
 #[derive(Clone, Debug)]
 pub struct Recording {
+    /// Name of the rig (recorded in `truth.calib.toml`).
+    pub name: String,
     /// Name of the reference sensor (its frame is the rig frame).
     pub reference: String,
     /// The world.
@@ -206,6 +208,7 @@ impl Recording {
             ),
         };
         Recording {
+            name: "simulated".to_string(),
             reference: "evk4_left".to_string(),
             scene: Scene::demo_room(),
             rig,
@@ -407,7 +410,7 @@ impl Recording {
         let truth_path = dir.join("truth.toml");
         truth.write(&truth_path)?;
         summary.files.push(truth_path);
-        let calib = truth.to_calib_file("simulated", "")?;
+        let calib = truth.to_calib_file(&self.name, "")?;
         let calib_path = dir.join("truth.calib.toml");
         let text = calib
             .to_toml_string()

@@ -220,11 +220,13 @@ impl Scene {
         );
     }
 
-    /// A furnished demo room (8 × 6 × 3 m): checkered floor, striped and lined walls of
-    /// different contrast, and a 0.6 × 0.4 × 0.3 m box target on a stand at `(2, 0, 1.0)`
-    /// whose faces have different albedos and a checkerboard on the face towards −x.
-    pub fn demo_room() -> Self {
-        let mut s = Scene::new();
+    /// Adds a furnished room `[0, sx] × [0, sy] × [0, sz]` in the frame `T_world_room`
+    /// (z up, floor at z = 0): a low-contrast checkered floor (1 m squares, reflectivity 0.3),
+    /// a uniform ceiling, three walls with stripes of different contrast and, on the +x wall,
+    /// four painted background lines (two horizontal 0.6 m above the floor and 0.8 m below the
+    /// ceiling, two vertical at a quarter and 0.7 of the wall's width) of reflectivity 0.4.
+    pub fn add_furnished_room(&mut self, t_world_room: Isometry3<f64>, size: [f64; 3]) {
+        let [_, sy, sz] = size;
         let stripes = |period, width, bg, fg| {
             Material::textured(Texture::Stripes {
                 period_m: period,
@@ -241,45 +243,55 @@ impl Scene {
             lines: vec![
                 PaintedLine {
                     a: [0.5, 0.6],
-                    b: [5.5, 0.6],
+                    b: [sy - 0.5, 0.6],
                     width_m: 0.05,
                 },
                 PaintedLine {
-                    a: [0.5, 2.2],
-                    b: [5.5, 2.2],
+                    a: [0.5, sz - 0.8],
+                    b: [sy - 0.5, sz - 0.8],
                     width_m: 0.05,
                 },
                 PaintedLine {
-                    a: [1.5, 0.3],
-                    b: [1.5, 2.7],
+                    a: [0.25 * sy, 0.3],
+                    b: [0.25 * sy, sz - 0.3],
                     width_m: 0.04,
                 },
                 PaintedLine {
-                    a: [4.2, 0.3],
-                    b: [4.2, 2.7],
+                    a: [sy - 1.8, 0.3],
+                    b: [sy - 1.8, sz - 0.3],
                     width_m: 0.04,
                 },
             ],
         })
         .with_reflectivity(0.4);
-        s.add_room(
-            [-4.0, 4.0],
-            [-3.0, 3.0],
-            3.0,
-            Material::textured(Texture::Checker {
-                square_m: 1.0,
-                dark: 0.3,
-                light: 0.45,
-            })
-            .with_reflectivity(0.3),
-            Material::uniform(0.8),
+        let floor = Material::textured(Texture::Checker {
+            square_m: 1.0,
+            dark: 0.3,
+            light: 0.45,
+        })
+        .with_reflectivity(0.3);
+        self.add_box(
+            Body::World,
+            t_world_room,
+            size,
             [
                 stripes(1.3, 0.25, 0.55, 0.35),
-                lines, // +x wall, behind the target
+                lines, // +x wall
                 stripes(0.9, 0.12, 0.7, 0.25),
                 stripes(1.1, 0.2, 0.5, 0.8),
+                floor,
+                Material::uniform(0.8),
             ],
         );
+    }
+
+    /// A furnished demo room (8 × 6 × 3 m, [`Scene::add_furnished_room`] over
+    /// `[−4, 4] × [−3, 3] × [0, 3]`) and a 0.6 × 0.4 × 0.3 m box target on a stand at
+    /// `(2, 0, 1.0)` whose faces have different albedos and a checkerboard on the face
+    /// towards −x.
+    pub fn demo_room() -> Self {
+        let mut s = Scene::new();
+        s.add_furnished_room(Isometry3::translation(-4.0, -3.0, 0.0), [8.0, 6.0, 3.0]);
         let checker = Material::textured(Texture::Checker {
             square_m: 0.1,
             dark: 0.08,

@@ -145,6 +145,12 @@ impl Truth {
         self.sensors.iter().find(|s| s.name == name)
     }
 
+    /// `T_ref_target(t) = T_world_ref(t)⁻¹ · T_world_target(t)`: the target seen from the
+    /// reference sensor at `t_s` seconds.
+    pub fn t_ref_target(&self, t_s: f64) -> Isometry3<f64> {
+        self.rig_trajectory.pose(t_s).inverse() * self.target_trajectory.pose(t_s)
+    }
+
     /// `T_a_b` between two sensors: `T_ref_a⁻¹ · T_ref_b`.
     pub fn t_a_b(&self, a: &str, b: &str) -> Option<Isometry3<f64>> {
         Some(self.sensor(a)?.t_ref_sensor.inverse() * self.sensor(b)?.t_ref_sensor)
