@@ -77,25 +77,14 @@ enum Command {
         #[arg(long)]
         git: bool,
     },
-    /// Write a simulated recording (EVT3 .raw per event camera, PCD per lidar revolution)
-    /// with its truth (truth.toml and truth.calib.toml).
+    /// Write a simulated recording (EVT3 .raw per event camera, PCD per lidar revolution, or
+    /// one MCAP with --mcap) with its truth (truth.toml and truth.calib.toml).
     ///
-    /// Without RIG the built-in demo rig is simulated (stereo 1280x720 event cameras and an
-    /// Ouster OS1-64 sweeping in front of a box target). Exit codes: 0 written, 2 usage or
-    /// I/O error.
-    Simulate {
-        /// Rig file (not supported yet: omit it for the demo rig).
-        rig: Option<PathBuf>,
-        /// Output directory (created if missing).
-        #[arg(long, short)]
-        out: PathBuf,
-        /// Recording length in seconds.
-        #[arg(long, default_value_t = 10.0)]
-        duration_s: f64,
-        /// Random seed.
-        #[arg(long, default_value_t = 42)]
-        seed: u64,
-    },
+    /// RIG is a rig file whose sensors have `source = { simulate = … }` and a `[simulation]`
+    /// table; without it the built-in demo rig is simulated (stereo 1280x720 event cameras
+    /// and an Ouster OS1-64 sweeping in front of a box target). Exit codes: 0 written, 1
+    /// invalid rig file or one that cannot be simulated, 2 usage or I/O error.
+    Simulate(simulate::SimulateArgs),
 }
 
 /// Parses the command line and runs the command.
@@ -119,11 +108,6 @@ pub fn run() -> ExitCode {
             json,
             git,
         } => diff::run(&files, fail_above_sigma, json, git),
-        Command::Simulate {
-            rig,
-            out,
-            duration_s,
-            seed,
-        } => simulate::run(rig.as_ref(), &out, duration_s, seed),
+        Command::Simulate(args) => simulate::run(&args),
     }
 }

@@ -149,7 +149,8 @@ pub enum FromRigError {
 }
 
 /// Maps a (validated) rig file onto the [`Recording`] that simulates it; see the module doc
-/// for the conventions. `rig_file` is recorded as the truth's provenance.
+/// for the conventions. Set [`Recording::rig_file`] to record the rig file's path in the
+/// truth's provenance.
 pub fn recording_from_rig(rig: &RigFile) -> Result<Recording, FromRigError> {
     let sim = rig
         .simulation
@@ -263,6 +264,7 @@ pub fn recording_from_rig(rig: &RigFile) -> Result<Recording, FromRigError> {
     let rig_trajectory = rig_trajectory(&sim.motion, duration_s)?;
     Ok(Recording {
         name: rig.name.to_string(),
+        rig_file: String::new(),
         reference,
         scene,
         rig: rig_trajectory,
@@ -592,8 +594,12 @@ pub fn rig_trajectory(
     for m in segs {
         let [a, b] = *m.span_s;
         let b = b.min(duration_s);
+        if a >= duration_s {
+            break;
+        }
         if a > t {
             out.push(rest(t, a));
+            t = a;
         }
         if b <= a {
             continue;

@@ -21,6 +21,7 @@ pub mod from_rig;
 pub mod lidar;
 pub mod lidar_presets;
 pub mod material;
+pub mod mcap_recording;
 pub mod pose_serde;
 pub mod raycast;
 pub mod recording;

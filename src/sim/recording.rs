@@ -65,6 +65,9 @@ pub struct SimLidar {
 pub struct Recording {
     /// Name of the rig (recorded in `truth.calib.toml`).
     pub name: String,
+    /// The rig file it was made from, as recorded in `truth.calib.toml`'s provenance (empty
+    /// for built-in rigs).
+    pub rig_file: String,
     /// Name of the reference sensor (its frame is the rig frame).
     pub reference: String,
     /// The world.
@@ -209,6 +212,7 @@ impl Recording {
         };
         Recording {
             name: "simulated".to_string(),
+            rig_file: String::new(),
             reference: "evk4_left".to_string(),
             scene: Scene::demo_room(),
             rig,
@@ -406,11 +410,21 @@ impl Recording {
             .map(|c| c.name.clone())
             .zip(stats)
             .collect();
+        self.write_truth(dir, &mut summary.files)?;
+        Ok(summary)
+    }
+
+    /// Writes `truth.toml` and `truth.calib.toml` into `dir` and appends their paths.
+    pub(crate) fn write_truth(
+        &self,
+        dir: &Path,
+        files: &mut Vec<PathBuf>,
+    ) -> Result<(), RecordingError> {
         let truth = self.truth();
         let truth_path = dir.join("truth.toml");
         truth.write(&truth_path)?;
-        summary.files.push(truth_path);
-        let calib = truth.to_calib_file(&self.name, "")?;
+        files.push(truth_path);
+        let calib = truth.to_calib_file(&self.name, &self.rig_file)?;
         let calib_path = dir.join("truth.calib.toml");
         let text = calib
             .to_toml_string()
@@ -419,8 +433,8 @@ impl Recording {
             path: calib_path.clone(),
             source,
         })?;
-        summary.files.push(calib_path);
-        Ok(summary)
+        files.push(calib_path);
+        Ok(())
     }
 }
 
