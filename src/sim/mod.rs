@@ -8,11 +8,14 @@
 //! projection interface the cameras render through), [`event_camera`] with [`event_noise`]
 //! (edge-based event rendering, sensor non-idealities), [`seeding`] (deterministic random
 //! streams), [`truth`] (the parameters a recording was made with) and [`from_rig`] (a rig
-//! file's `[simulation]`, simulated sensors and target as a [`Recording`]).
+//! file's `[simulation]`, simulated sensors and target as a [`Recording`]), [`cache`] (the
+//! on-the-fly cache behind `source = { simulate = … }`) and [`mcap_recording`] (a recording
+//! as one MCAP bag).
 //!
 //! Time inside the simulator is `f64` seconds from the recording start; outputs carry `i64`
 //! nanoseconds.
 
+pub mod cache;
 pub mod camera_model;
 pub mod event_camera;
 pub mod event_noise;
