@@ -16,6 +16,7 @@
 
 use crate::events::detected_line::{DetectedLine, ImageLine, SpacetimePlane};
 use crate::events::params::LineParams;
+use crate::geometry::camera::CameraModel;
 
 /// A plane fitted to support points and its lines at the window's start and end.
 #[derive(Clone, Debug)]
@@ -110,30 +111,58 @@ fn fit_moving_line(points: &[[f64; 3]], mask: &[bool]) -> Option<MovingLine> {
     Some(MovingLine { a, b, c0, c1 })
 }
 
-/// Fits the moving line of `points` (`[x, y, c_z·(t − t_ref)]`) and cuts it at `t_start_ns` and
-/// `t_end_ns`. `None` when the fit is degenerate or fewer than `params.min_support` inliers
-/// remain.
-///
-/// The residual is the *spatial* distance `a·x + b·y + c₀ + c₁·z` of each event to the line at
-/// the event's own time: the noise of an event is in its pixel (quantisation, jitter), not in
-/// its microsecond timestamp, so this is the maximum-likelihood fit and — unlike a total least
-/// squares plane in the cloud — does not depend on `c_z`. Outliers beyond
-/// `inlier_sigmas · max(σ̂, 0.3 px)` (σ̂ = 1.4826·MAD) are rejected over up to 4 rounds.
-pub fn fit_line(
+/// A robust fit of the moving line: the plane, the covariance of `(θ, c₀, c₁)` and the
+/// inliers.
+struct RobustFit {
+    ml: MovingLine,
+    plane: SpacetimePlane,
+    cov3: nalgebra::Matrix3<f64>,
+    /// The inlier points.
+    pts: Vec<[f64; 3]>,
+    inliers: Vec<bool>,
+}
+
+impl RobustFit {
+    /// Coordinate of `q` along the line direction `(−b, a)`. Transport along the line's normal
+    /// motion leaves it unchanged, so it is the same at every time.
+    fn along(&self, q: &[f64; 3]) -> f64 {
+        -self.ml.b * q[0] + self.ml.a * q[1]
+    }
+
+    /// `[min, max]` of [`RobustFit::along`] over the points `sel` keeps, trimmed by 0.5 % at
+    /// each end; `None` when fewer than 2.
+    fn extent(&self, sel: impl Fn(&[f64; 3]) -> bool) -> Option<[f64; 2]> {
+        let mut v: Vec<f64> = self
+            .pts
+            .iter()
+            .filter(|q| sel(q))
+            .map(|q| self.along(q))
+            .collect();
+        if v.len() < 2 {
+            return None;
+        }
+        v.sort_unstable_by(f64::total_cmp);
+        let trim = v.len() / 200;
+        Some([v[trim], v[v.len() - 1 - trim]])
+    }
+}
+
+/// The moving-line fit with outlier rejection (see [`fit_line`]).
+fn robust_fit(
     points: &[[f64; 3]],
     t_ref_ns: i64,
-    t_start_ns: i64,
-    t_end_ns: i64,
     time_scale_px_per_s: f64,
     params: &LineParams,
-) -> Option<LineFit> {
+) -> Option<RobustFit> {
     let mut inliers = vec![true; points.len()];
     let mut ml = fit_moving_line(points, &inliers)?;
     let mut dist: Vec<f64> = Vec::with_capacity(points.len());
+    let mut sorted: Vec<f64> = Vec::with_capacity(points.len());
     for _ in 0..4 {
         dist.clear();
         dist.extend(points.iter().map(|q| ml.residual(q).abs()));
-        let mut sorted = dist.clone();
+        sorted.clear();
+        sorted.extend_from_slice(&dist);
         let mid = sorted.len() / 2;
         sorted.select_nth_unstable_by(mid, f64::total_cmp);
         let limit = params.inlier_sigmas * (1.4826 * sorted[mid]).max(0.3);
@@ -176,33 +205,69 @@ pub fn fit_line(
         jtj += j * j.transpose();
     }
     let cov3 = jtj.try_inverse()? * sigma2;
+    Some(RobustFit {
+        ml,
+        plane,
+        cov3,
+        pts,
+        inliers,
+    })
+}
 
+/// Fits the moving line of `points` (`[x, y, c_z·(t − t_ref)]`) and cuts it at `t_start_ns` and
+/// `t_end_ns`. `None` when the fit is degenerate or fewer than `params.min_support` inliers
+/// remain.
+///
+/// The residual is the *spatial* distance `a·x + b·y + c₀ + c₁·z` of each event to the line at
+/// the event's own time: the noise of an event is in its pixel (quantisation, jitter), not in
+/// its microsecond timestamp, so this is the maximum-likelihood fit and — unlike a total least
+/// squares plane in the cloud — does not depend on `c_z`. Outliers beyond
+/// `inlier_sigmas · max(σ̂, 0.3 px)` (σ̂ = 1.4826·MAD) are rejected over up to 4 rounds.
+pub fn fit_line(
+    points: &[[f64; 3]],
+    t_ref_ns: i64,
+    t_start_ns: i64,
+    t_end_ns: i64,
+    time_scale_px_per_s: f64,
+    params: &LineParams,
+) -> Option<LineFit> {
+    let fit = robust_fit(points, t_ref_ns, time_scale_px_per_s, params)?;
     // Endpoints: extent along the line of the earlier / later half of the support.
-    let mut zs: Vec<f64> = pts.iter().map(|q| q[2]).collect();
+    let mut zs: Vec<f64> = fit.pts.iter().map(|q| q[2]).collect();
     let mid = zs.len() / 2;
     zs.select_nth_unstable_by(mid, f64::total_cmp);
     let z_mid = zs[mid];
-    let extent = |early: bool| -> Option<[f64; 2]> {
-        let mut v: Vec<f64> = pts
-            .iter()
-            .filter(|q| if early { q[2] <= z_mid } else { q[2] >= z_mid })
-            .map(along)
-            .collect();
-        if v.len() < 2 {
-            return None;
-        }
-        v.sort_unstable_by(f64::total_cmp);
-        let trim = v.len() / 200;
-        Some([v[trim], v[v.len() - 1 - trim]])
-    };
-    let start = image_line(&plane, &cov3, t_start_ns, extent(true)?)?;
-    let end = image_line(&plane, &cov3, t_end_ns, extent(false)?)?;
+    let start = image_line(
+        &fit.plane,
+        &fit.cov3,
+        t_start_ns,
+        fit.extent(|q| q[2] <= z_mid)?,
+    )?;
+    let end = image_line(
+        &fit.plane,
+        &fit.cov3,
+        t_end_ns,
+        fit.extent(|q| q[2] >= z_mid)?,
+    )?;
     Some(LineFit {
-        plane,
+        plane: fit.plane,
         start,
         end,
-        inliers,
+        inliers: fit.inliers,
     })
+}
+
+/// Fits the moving line of `points` like [`fit_line`] and cuts it at one time `t_ns`, with
+/// endpoints spanning the whole support (trimmed by 0.5 % at each end).
+pub fn fit_line_at(
+    points: &[[f64; 3]],
+    t_ref_ns: i64,
+    t_ns: i64,
+    time_scale_px_per_s: f64,
+    params: &LineParams,
+) -> Option<ImageLine> {
+    let fit = robust_fit(points, t_ref_ns, time_scale_px_per_s, params)?;
+    image_line(&fit.plane, &fit.cov3, t_ns, fit.extent(|_| true)?)
 }
 
 /// The plane's line at `t_ns` with endpoints at `extent` (along `(−b, a)`) and the covariance
@@ -236,6 +301,20 @@ fn image_line(
 }
 
 impl DetectedLine {
+    /// The support events mapped through `undistort` (raw pixel → undistorted pixel), as cloud
+    /// points `[x, y, c_z·(t − t_ref)]` of this line's plane; events that do not map are left
+    /// out.
+    fn undistorted_cloud(&self, undistort: impl Fn([f64; 2]) -> Option<[f64; 2]>) -> Vec<[f64; 3]> {
+        let s = self.plane.time_scale_px_per_s * 1e-9;
+        self.support
+            .iter()
+            .filter_map(|e| {
+                let [x, y] = undistort([e.x as f64, e.y as f64])?;
+                Some([x, y, (e.t_ns - self.plane.t_ref_ns) as f64 * s])
+            })
+            .collect()
+    }
+
     /// The lines at start and end after mapping every support event through `undistort`
     /// (raw pixel → undistorted pixel, e.g. a camera model's undistortion followed by `K`),
     /// refitting the plane in undistorted coordinates. `None` when too few events map or the
@@ -246,15 +325,7 @@ impl DetectedLine {
         params: &LineParams,
         undistort: impl Fn([f64; 2]) -> Option<[f64; 2]>,
     ) -> Option<(ImageLine, ImageLine)> {
-        let s = self.plane.time_scale_px_per_s * 1e-9;
-        let pts: Vec<[f64; 3]> = self
-            .support
-            .iter()
-            .filter_map(|e| {
-                let [x, y] = undistort([e.x as f64, e.y as f64])?;
-                Some([x, y, (e.t_ns - self.plane.t_ref_ns) as f64 * s])
-            })
-            .collect();
+        let pts = self.undistorted_cloud(undistort);
         let fit = fit_line(
             &pts,
             self.plane.t_ref_ns,
@@ -264,6 +335,49 @@ impl DetectedLine {
             params,
         )?;
         Some((fit.start, fit.end))
+    }
+
+    /// The undistorted line at time `t_ns` for a camera with known intrinsics: every support
+    /// event goes through [`CameraModel::undistort_pixel`] (ideal pinhole pixels, same `K`),
+    /// the moving line is refitted there (outlier rejection and covariance as in
+    /// [`fit_line`]; `params.min_support` and `params.inlier_sigmas` apply) and cut at `t_ns`;
+    /// the endpoints span the whole support. `None` when too few events undistort (outside the
+    /// region where the distortion is invertible) or the refit is degenerate.
+    ///
+    /// ```
+    /// # use rigcal::events::DetectedLine;
+    /// # use rigcal::events::LineParams;
+    /// # use rigcal::geometry::camera::Camera;
+    /// # fn f(line: &DetectedLine, params: &LineParams) -> Result<(), Box<dyn std::error::Error>> {
+    /// let cam = Camera::from_kalibr(
+    ///     "pinhole-radtan",
+    ///     &[1650.0, 1650.0, 640.0, 360.0, -0.1, 0.02, 0.0, 0.0, 0.0],
+    /// )?;
+    /// let mid = (line.t_start_ns + line.t_end_ns) / 2;
+    /// if let Some(l) = line.undistorted_at(&cam, mid, params) {
+    ///     println!("{:?} ± {:?}", l.coeffs, l.covariance);
+    /// }
+    /// # Ok(()) }
+    /// ```
+    pub fn undistorted_at<M: CameraModel>(
+        &self,
+        camera: &M,
+        t_ns: i64,
+        params: &LineParams,
+    ) -> Option<ImageLine> {
+        let pts = self.undistorted_cloud(|p| {
+            let u = camera
+                .undistort_pixel(&nalgebra::Vector2::new(p[0], p[1]))
+                .ok()?;
+            Some([u.x, u.y])
+        });
+        fit_line_at(
+            &pts,
+            self.plane.t_ref_ns,
+            t_ns,
+            self.plane.time_scale_px_per_s,
+            params,
+        )
     }
 }
 

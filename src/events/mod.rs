@@ -28,6 +28,7 @@ pub mod extract;
 pub mod hot_pixels;
 pub mod line_detector;
 pub mod line_merging;
+pub mod line_support;
 pub mod normals;
 pub mod overlay;
 pub mod params;
