@@ -2,6 +2,7 @@
 //!
 //! Exit codes: 0 success, 1 invalid rig or data, 2 usage or I/O error.
 
+mod detect;
 mod diff;
 mod export;
 mod inspect;
@@ -40,6 +41,13 @@ enum Command {
     Schema,
     /// Show what is in recordings: topics, types, counts, time span, resolution, point fields.
     Inspect(inspect::InspectArgs),
+    /// Detect the lines of an event camera per window: JSON and an overlay PNG per window.
+    ///
+    /// Reads the sensor's source over the capture's span, cuts it into `line_detection`
+    /// windows (`window_ms`), detects and tracks lines, and writes `window_NNNN.json` and
+    /// `window_NNNN.png` into --out. Exit codes: 0 written, 1 invalid rig file or unusable
+    /// data (unknown sensor or capture, empty span, corrupt events), 2 usage or I/O error.
+    Detect(detect::DetectArgs),
     /// Export a calibration for Kalibr, OpenCV or ROS.
     ///
     /// Formats: `kalibr` (camchain.yaml), `opencv` (FileStorage YAML with stereo R, T),
@@ -111,6 +119,7 @@ pub fn run() -> ExitCode {
     match cli.command {
         Command::Check(args) => check::run(&args),
         Command::Schema => schema::run(),
+        Command::Detect(a) => detect::run(&a),
         Command::Inspect(a) => ExitCode::from(inspect::run(&a)),
         Command::Export { calib, format, out } => export::run(&calib, &format, out.as_ref()),
         Command::Diff {

@@ -59,5 +59,6 @@ pub use simulation::{
 pub use solve::{LossKind, RobustLoss, SolveOptions};
 pub use source::{DataSource, SourceKind, SourceKindName};
 pub use span::{LineCol, SourceMap, Spanned};
+pub use suggest::nearest;
 pub use summary::{CaptureSummary, RigSummary, SensorSummary};
 pub use target::{Target, TargetKind, TargetShape};

@@ -36,14 +36,20 @@ struct WindowRecord<'a> {
     lines: Vec<LineRecord<'a>>,
 }
 
-fn record<'a>(w: &'a WindowLines, include_support: bool) -> WindowRecord<'a> {
+fn record<'a>(
+    w: &'a WindowLines,
+    include_support: bool,
+    support_counts: Option<&[usize]>,
+) -> WindowRecord<'a> {
     let line = |l: &'a DetectedLine| LineRecord {
         index: l.index,
         track_id: l.track_id,
         start: &l.start,
         end: &l.end,
         plane: &l.plane,
-        support_count: l.support.len(),
+        support_count: support_counts
+            .and_then(|c| c.get(l.index).copied())
+            .unwrap_or(l.support.len()),
         support: include_support.then_some(&l.support[..]),
     };
     WindowRecord {
@@ -57,6 +63,19 @@ fn record<'a>(w: &'a WindowLines, include_support: bool) -> WindowRecord<'a> {
         outcome: &w.outcome,
         lines: w.lines.iter().map(line).collect(),
     }
+}
+
+/// The JSON document of one window (pretty-printed): its statistics, outcome and lines
+/// (`start`, `end`, `plane`, `support_count`, and the support events when
+/// `include_support`). `support_counts`, when given, replaces each line's support count (by
+/// line index): for callers that dropped the support events to save memory.
+pub fn window_json(
+    w: &WindowLines,
+    include_support: bool,
+    support_counts: Option<&[usize]>,
+) -> String {
+    serde_json::to_string_pretty(&record(w, include_support, support_counts))
+        .expect("invariant: the window record holds only numbers, strings and enums")
 }
 
 /// Writes `<stem>_w<NNNN>.json` and `<stem>_w<NNNN>.png` for each window into `dir` and
@@ -76,7 +95,7 @@ pub fn write_detections(
     for w in windows {
         let base = dir.join(format!("{stem}_w{:04}", w.window));
         let json = base.with_extension("json");
-        let text = serde_json::to_string_pretty(&record(w, include_support))
+        let text = serde_json::to_string_pretty(&record(w, include_support, None))
             .map_err(std::io::Error::other)?;
         std::fs::write(&json, text)?;
         written.push(json);

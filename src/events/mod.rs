@@ -22,6 +22,7 @@ pub mod backprojection;
 pub mod cloud;
 pub mod denoise;
 pub mod detect_output;
+pub mod detect_run;
 pub mod detected_line;
 pub mod error;
 pub mod extract;

@@ -2,7 +2,7 @@
 //! line drawn (start line solid, end line dotted) and numbered with a tiny built-in bitmap font,
 //! so a user sees what the calibrator will use.
 
-use std::io::BufWriter;
+use std::io::{BufWriter, Write};
 use std::path::Path;
 
 use crate::events::WindowLines;
@@ -103,17 +103,27 @@ impl RgbImage {
         }
     }
 
-    /// Encodes as PNG.
+    /// Encodes as PNG bytes (8-bit RGB).
+    pub fn encode_png(&self) -> std::io::Result<Vec<u8>> {
+        let mut bytes = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut bytes, self.width as u32, self.height as u32);
+            enc.set_color(png::ColorType::Rgb);
+            enc.set_depth(png::BitDepth::Eight);
+            let mut w = enc.write_header().map_err(std::io::Error::other)?;
+            w.write_image_data(&self.data)
+                .map_err(std::io::Error::other)?;
+            w.finish().map_err(std::io::Error::other)?;
+        }
+        Ok(bytes)
+    }
+
+    /// Encodes as PNG into `path`.
     pub fn write_png(&self, path: &Path) -> std::io::Result<()> {
-        let file = std::fs::File::create(path)?;
-        let mut enc =
-            png::Encoder::new(BufWriter::new(file), self.width as u32, self.height as u32);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut w = enc.write_header().map_err(std::io::Error::other)?;
-        w.write_image_data(&self.data)
-            .map_err(std::io::Error::other)?;
-        w.finish().map_err(std::io::Error::other)
+        let bytes = self.encode_png()?;
+        let mut file = BufWriter::new(std::fs::File::create(path)?);
+        file.write_all(&bytes)?;
+        file.flush()
     }
 }
 

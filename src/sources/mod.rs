@@ -12,6 +12,7 @@ pub mod dvs_event_array; // dvs_msgs/msg/EventArray
 pub mod ecd_text;
 pub mod error;
 pub mod event_packet; // event_camera_msgs/msg/EventPacket: evt3, libcaer, libcaer_cmp
+pub mod event_source; // a rig file's event source as an EventStream
 pub mod events;
 pub mod evt2;
 pub mod evt3;

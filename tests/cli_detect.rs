@@ -1,0 +1,208 @@
+//! `rigcal detect`: per-window JSON and overlay PNG from a rig file's event source (a synthetic
+//! EVT3 `.raw`, a real Event Camera Dataset text slice), and its errors on bad input.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use rigcal::sources::Resolution;
+use rigcal::sources::evt3_writer::RawFileWriter;
+
+fn detect(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rigcal"))
+        .arg("detect")
+        .args(args)
+        .output()
+        .expect("run rigcal")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// A one-camera rig with `source` and a capture `wave` over `span`.
+fn write_rig(dir: &Path, res: [u32; 2], source: &str, window_ms: f64, span: [f64; 2]) -> String {
+    let rig = format!(
+        r#"version = 1
+name = "detect-test"
+
+[[event_camera]]
+name = "cam"
+resolution = [{}, {}]
+model = "pinhole-radtan"
+source = {source}
+line_detection = {{ window_ms = {window_ms} }}
+
+[target]
+kind = "box"
+size_m = [0.4, 0.3, 0.25]
+
+[[capture]]
+name = "wave"
+span_s = [{}, {}]
+use = ["lines"]
+"#,
+        res[0], res[1], span[0], span[1]
+    );
+    let path = dir.join("rig.toml");
+    std::fs::write(&path, rig).expect("write rig");
+    path.display().to_string()
+}
+
+fn synthetic_raw(dir: &Path) -> std::path::PathBuf {
+    let chunk = common::generate(
+        &common::evk4_scene(),
+        1280,
+        720,
+        0.06,
+        1_000_000,
+        common::Noise::default_level(),
+        9,
+    );
+    let path = dir.join("scene.raw");
+    let mut w = RawFileWriter::create(
+        &path,
+        Resolution {
+            width: 1280,
+            height: 720,
+        },
+    )
+    .expect("create raw");
+    w.write_chunk(&chunk).expect("write events");
+    w.finish().expect("finish raw");
+    path
+}
+
+#[test]
+fn a_synthetic_raw_gives_tracked_lines_per_window() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    synthetic_raw(dir.path());
+    let rig = write_rig(
+        dir.path(),
+        [1280, 720],
+        "{ raw = \"scene.raw\" }",
+        20.0,
+        [0.0, 0.06],
+    );
+    let o = detect(&[&rig]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert_eq!(
+        t.matches("\nwindow ").count() + t.starts_with("window ") as usize,
+        3,
+        "{t}"
+    );
+    assert!(t.contains("3 windows of `cam` (capture `wave`)"), "{t}");
+    let out = dir.path().join("rig.detect");
+    for k in 0..3 {
+        let json: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join(format!("window_{k:04}.json"))).expect("json"),
+        )
+        .expect("valid JSON");
+        let lines = json["lines"].as_array().expect("lines");
+        // The 7 polygon edges, each followed through the three windows.
+        assert_eq!(lines.len(), 7, "window {k}: {json}");
+        for l in lines {
+            assert!(l["track_id"].as_u64().is_some(), "{l}");
+            assert!(l["support_count"].as_u64().expect("count") >= 40, "{l}");
+        }
+        let png = std::fs::read(out.join(format!("window_{k:04}.png"))).expect("png");
+        assert_eq!(&png[1..4], b"PNG");
+    }
+    // --max-windows and --out.
+    let o2 = dir.path().join("two");
+    let o = detect(&[
+        &rig,
+        "--max-windows",
+        "1",
+        "--out",
+        o2.to_str().expect("utf-8 temp path"),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(o2.join("window_0000.json").exists() && !o2.join("window_0001.json").exists());
+}
+
+#[test]
+fn wrong_names_and_an_empty_span_are_clear_errors() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    synthetic_raw(dir.path());
+    let rig = write_rig(
+        dir.path(),
+        [1280, 720],
+        "{ raw = \"scene.raw\" }",
+        20.0,
+        [5.0, 6.0],
+    );
+    let o = detect(&[&rig, "--sensor", "camx"]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(
+        t.contains("no event camera `camx` (did you mean `cam`?)"),
+        "{t}"
+    );
+    let o = detect(&[&rig, "--capture", "wav"]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(
+        t.contains("no capture `wav` for `cam` (did you mean `wave`?)"),
+        "{t}"
+    );
+    // The recording is 60 ms long: the capture [5, 6] s is empty.
+    let o = detect(&[&rig]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(
+        t.contains("capture `wave` [5, 6] s holds no events of `cam`"),
+        "{t}"
+    );
+    // Events outside the rig's resolution.
+    let rig = write_rig(
+        dir.path(),
+        [640, 480],
+        "{ raw = \"scene.raw\" }",
+        20.0,
+        [0.0, 0.06],
+    );
+    let o = detect(&[&rig]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(t.contains("`cam`") && t.contains("640"), "{t}");
+}
+
+#[test]
+fn a_simulate_source_is_refused_with_a_reason() {
+    let o = detect(&[concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/rigs/davis346-box.toml"
+    )]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(t.contains("`davis` has a `simulate` source"), "{t}");
+}
+
+#[test]
+fn an_ecd_text_slice_gives_lines() {
+    let Some(events) =
+        rigcal::testing::data_file("ecd_rotation_slices_tubrip/shapes_rotation/events.txt")
+    else {
+        return;
+    };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let src = format!("{{ text = \"{}\" }}", events.display());
+    let rig = write_rig(dir.path(), [240, 180], &src, 25.0, [0.0, 0.1]);
+    let o = detect(&[&rig]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("4 windows of `cam`"), "{t}");
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("rig.detect/window_0001.json")).expect("json"),
+    )
+    .expect("valid JSON");
+    let lines = json["lines"].as_array().expect("lines");
+    assert!(lines.len() >= 4, "{t}\n{json}");
+}
