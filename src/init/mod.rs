@@ -11,3 +11,25 @@ pub use lidar_camera_sdp::{
     Certificate, CertificateStatus, SdpInitError, SdpPose, local_pose_search, solve_pose_sdp,
 };
 pub use pose_terms::PoseTerms;
+
+pub mod camera_init;
+pub mod camera_lines;
+mod dlt_support;
+pub mod iac;
+pub mod line_dlt;
+pub mod line_homography;
+pub mod line_init_error;
+pub mod pose_from_lines;
+pub mod refine_camera;
+
+pub use camera_init::{CameraInit, CameraInitReport, IntrinsicsMethod, ViewInit, init_camera};
+pub use camera_lines::LineObservation;
+pub use iac::{IacEstimate, IacModel, intrinsics_from_homographies};
+pub use line_dlt::{ProjectionInit, decompose_projection, projection_from_lines, rq_decomposition};
+pub use line_homography::{homography_from_lines, pose_from_homography};
+pub use line_init_error::LineInitError;
+pub use pose_from_lines::{pose_from_lines, refine_pose};
+pub use refine_camera::{CameraRefinement, RefineOptions, refine_camera};
+
+#[cfg(test)]
+mod line_init_tests;

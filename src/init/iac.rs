@@ -1,0 +1,184 @@
+//! Intrinsics from the homographies of several views of a planar target, through the image
+//! of the absolute conic (Zhang 2000), here with homographies estimated from lines.
+//!
+//! For `H = K [r₁ r₂ t]` (up to scale), `r₁ ⟂ r₂` and `‖r₁‖ = ‖r₂‖` give two equations per
+//! view linear in the symmetric `B = K⁻ᵀ K⁻¹` (the image of the absolute conic, `ω`):
+//!
+//! $$ h_1^\top B\, h_2 = 0, \qquad h_1^\top B\, h_1 - h_2^\top B\, h_2 = 0 . $$
+//!
+//! rigcal's camera models have no skew, so `B₁₂ = 0` always (Zhang's zero-skew constraint)
+//! and `b = (B₁₁, B₂₂, B₁₃, B₂₃, B₃₃)` has 4 degrees of freedom: **2 views** suffice.
+//! With **1 view** the principal point is assumed at the image centre
+//! `((w − 1)/2, (h − 1)/2)` (LECalib's "cx, cy fixed or known"), leaving `(B₁₁, B₂₂, B₃₃)`;
+//! [`IacModel`] reports which assumption was used. Before solving, homographies are
+//! normalised by `N` (image centre to the origin, scale `(w + h)/2`), which keeps zero skew
+//! and maps the assumed principal point to 0.
+//!
+//! From `B = μ K⁻ᵀK⁻¹` with zero skew: `c_x = −B₁₃/B₁₁`, `c_y = −B₂₃/B₂₂`,
+//! `μ = B₃₃ − B₁₃²/B₁₁ − B₂₃²/B₂₂`, `f_x = √(μ/B₁₁)`, `f_y = √(μ/B₂₂)`. A non-positive
+//! `μ/B₁₁` or `μ/B₂₂` (too little perspective, e.g. every view fronto-parallel) is an error.
+
+use nalgebra::{DMatrix, Matrix3};
+
+use super::LineInitError;
+use super::dlt_support::null_vector;
+
+/// Which constraints the image of the absolute conic was solved with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IacModel {
+    /// Zero skew (≥ 2 views): `fx, fy, cx, cy` estimated.
+    ZeroSkew,
+    /// Zero skew and the principal point at the image centre (1 view): `fx, fy` estimated,
+    /// `cx, cy` assumed.
+    CentredPrincipalPoint,
+}
+
+impl std::fmt::Display for IacModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            IacModel::ZeroSkew => f.write_str("zero skew; fx, fy, cx, cy estimated"),
+            IacModel::CentredPrincipalPoint => f.write_str(
+                "one view: zero skew and the principal point ASSUMED at the image centre; fx, fy estimated",
+            ),
+        }
+    }
+}
+
+/// The intrinsics from [`intrinsics_from_homographies`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct IacEstimate {
+    /// `K` with zero skew.
+    pub k: Matrix3<f64>,
+    /// The constraints used.
+    pub model: IacModel,
+    /// Views used.
+    pub views: usize,
+}
+
+/// A null-space ratio below this means the views do not determine `B`.
+const DEGENERACY_RATIO: f64 = 1e-9;
+
+/// `v_ij` with `h_iᵀ B h_j = v_ijᵀ (B₁₁, B₁₂, B₂₂, B₁₃, B₂₃, B₃₃)`.
+fn v(h: &Matrix3<f64>, i: usize, j: usize) -> [f64; 6] {
+    let (hi, hj) = (h.column(i), h.column(j));
+    [
+        hi[0] * hj[0],
+        hi[0] * hj[1] + hi[1] * hj[0],
+        hi[1] * hj[1],
+        hi[2] * hj[0] + hi[0] * hj[2],
+        hi[2] * hj[1] + hi[1] * hj[2],
+        hi[2] * hj[2],
+    ]
+}
+
+/// `K` (zero skew) from the homographies of ≥ 1 views of a planar target (see the module
+/// docs), for an image of `resolution = [width, height]` pixels.
+pub fn intrinsics_from_homographies(
+    homographies: &[Matrix3<f64>],
+    resolution: [u32; 2],
+) -> Result<IacEstimate, LineInitError> {
+    if homographies.is_empty() {
+        return Err(LineInitError::TooFewViews {
+            found: 0,
+            needed: 1,
+            why: "the image of the absolute conic needs one homography per view",
+        });
+    }
+    let (w, h) = (resolution[0] as f64, resolution[1] as f64);
+    let (c0x, c0y, s0) = ((w - 1.0) / 2.0, (h - 1.0) / 2.0, (w + h) / 2.0);
+    let n = Matrix3::new(
+        1.0 / s0,
+        0.0,
+        -c0x / s0,
+        0.0,
+        1.0 / s0,
+        -c0y / s0,
+        0.0,
+        0.0,
+        1.0,
+    );
+    let model = if homographies.len() >= 2 {
+        IacModel::ZeroSkew
+    } else {
+        IacModel::CentredPrincipalPoint
+    };
+    // Columns of b used: (B11, B22, B13, B23, B33) or (B11, B22, B33).
+    let cols: &[usize] = match model {
+        IacModel::ZeroSkew => &[0, 2, 3, 4, 5],
+        IacModel::CentredPrincipalPoint => &[0, 2, 5],
+    };
+    let mut a = DMatrix::zeros(2 * homographies.len(), cols.len());
+    for (view, hm) in homographies.iter().enumerate() {
+        let hn = n * hm;
+        let hn = hn / hn.norm();
+        let v12 = v(&hn, 0, 1);
+        let v11 = v(&hn, 0, 0);
+        let v22 = v(&hn, 1, 1);
+        let rows = [v12, std::array::from_fn(|k| v11[k] - v22[k])];
+        for (e, row) in rows.iter().enumerate() {
+            let norm = cols.iter().map(|&c| row[c] * row[c]).sum::<f64>().sqrt();
+            let norm = if norm > 0.0 { norm } else { 1.0 };
+            for (k, &c) in cols.iter().enumerate() {
+                a[(2 * view + e, k)] = row[c] / norm;
+            }
+        }
+    }
+    if !a.iter().all(|x| x.is_finite()) {
+        return Err(LineInitError::NoIntrinsics(
+            "a homography is not finite".into(),
+        ));
+    }
+    let (sol, ratio) = null_vector(&a);
+    if ratio < DEGENERACY_RATIO {
+        return Err(LineInitError::Degenerate {
+            what: "image of the absolute conic (views of too similar orientation)",
+            ratio,
+        });
+    }
+    let mut b = [0.0; 6];
+    for (k, &c) in cols.iter().enumerate() {
+        b[c] = sol[k];
+    }
+    if b[0] < 0.0 {
+        b.iter_mut().for_each(|x| *x = -*x);
+    }
+    let [b11, _, b22, b13, b23, b33] = b;
+    if !(b11 > 0.0 && b22 > 0.0) {
+        return Err(LineInitError::NoIntrinsics(format!(
+            "the image of the absolute conic is not positive definite (B11 = {b11:.3e}, B22 = {b22:.3e}): too little perspective in the views"
+        )));
+    }
+    let cx = -b13 / b11;
+    let cy = -b23 / b22;
+    let mu = b33 - b13 * b13 / b11 - b23 * b23 / b22;
+    if mu.is_nan() || mu <= 0.0 {
+        return Err(LineInitError::NoIntrinsics(format!(
+            "the image of the absolute conic is not positive definite (μ = {mu:.3e}): too little perspective in the views"
+        )));
+    }
+    let kn = Matrix3::new(
+        (mu / b11).sqrt(),
+        0.0,
+        cx,
+        0.0,
+        (mu / b22).sqrt(),
+        cy,
+        0.0,
+        0.0,
+        1.0,
+    );
+    let k = n
+        .try_inverse()
+        .expect("N has a positive scale, so it is invertible")
+        * kn;
+    if !k.iter().all(|x| x.is_finite()) {
+        return Err(LineInitError::NoIntrinsics(
+            "the estimated intrinsics are not finite".into(),
+        ));
+    }
+    Ok(IacEstimate {
+        k,
+        model,
+        views: homographies.len(),
+    })
+}
