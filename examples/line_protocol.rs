@@ -1,0 +1,296 @@
+//! LECalib's simulation protocol for the line-based initialisation and bundle adjustment
+//! (issue 7, accuracy item 1): one view of 25 model lines, 1280×720, f = 1650 px, the target
+//! 1–3 m away, endpoint noise σ ∈ {0, 0.5, 1, 2, 3, 4, 5} px, 100 trials per σ.
+//!
+//! ```text
+//! cargo run --release --example line_protocol [-- trials]
+//! ```
+//!
+//! Variants:
+//! - **non-planar**: 25 lines with endpoints at depths within ±25 % of the target distance;
+//!   the 3×4 DLT + RQ gives `K` and the pose; the bundle adjustment frees `fx, fy, cx, cy`
+//!   and the pose.
+//! - **planar**: 25 lines in a plane tilted 10–45°; one view's homography has 8 degrees of
+//!   freedom, so (as in the seed, "cx, cy fixed or known") the principal point is assumed at
+//!   the image centre — where the truth is — and held there in the bundle adjustment.
+//! - **planar, pp off by (12, −8) px**: the same with the true principal point off the image
+//!   centre, to show what that assumption costs when it is wrong.
+//!
+//! Printed per σ: the number of failed trials and the medians of the rotation error (deg),
+//! translation error (% of the distance), focal error (% , mean of fx and fy) and
+//! principal-point error (px), from the linear initialisation ("lin") and after the bundle
+//! adjustment ("BA"). The seed (LECalib, simulation) reports only ranges: rotation errors
+//! "∼0.05° to 2.5°" and translation errors "up to 5 %" as σ goes 0 → 5 px. The `seed` column
+//! interpolates those linearly, `0.05° + 0.49°·σ` and `1 %·σ`; the target is at most half of
+//! it after refinement (at σ = 0, where the seed's translation figure is 0, the target is
+//! exactness: both errors below 1e-6). Deterministic: every trial draws from a seeded
+//! SplitMix64.
+
+use nalgebra::{DVector, Matrix3};
+use rigcal::geometry::SE3;
+use rigcal::geometry::camera::CameraModelKind;
+use rigcal::init::{
+    CameraInit, CameraInitReport, IntrinsicsMethod, RefineOptions, init_camera, pose_from_lines,
+    refine_camera,
+};
+use rigcal::rng::SplitMix64;
+use rigcal::testing::line_scene::{FOCAL_PX, PRINCIPAL_POINT, RESOLUTION, random_view};
+
+const SIGMAS: [f64; 7] = [0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 5.0];
+const LINES: usize = 25;
+
+/// Errors of one estimate: rotation (deg), translation (%), focal (%), principal point (px).
+#[derive(Clone, Copy)]
+struct Errors([f64; 4]);
+
+fn errors(k_true: &Matrix3<f64>, t_true: &SE3, params: &[f64], t: &SE3) -> Errors {
+    let rot = t_true
+        .rotation()
+        .inverse()
+        .compose(t.rotation())
+        .angle()
+        .to_degrees();
+    let trans =
+        100.0 * (t.translation() - t_true.translation()).norm() / t_true.translation().norm();
+    let f = k_true[(0, 0)];
+    let focal = 100.0 * 0.5 * ((params[0] - f).abs() + (params[1] - k_true[(1, 1)]).abs()) / f;
+    let pp = ((params[2] - k_true[(0, 2)]).powi(2) + (params[3] - k_true[(1, 2)]).powi(2)).sqrt();
+    Errors([rot, trans, focal, pp])
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+struct Row {
+    failures: usize,
+    lin: [f64; 4],
+    ba: [f64; 4],
+    /// Median of |fx − f| / σ_fx (BA, σ from its covariance): 0.674 for an efficient,
+    /// consistent estimator.
+    z_focal: f64,
+}
+
+/// One variant of the protocol.
+struct Variant {
+    name: &'static str,
+    planar: bool,
+    pp_offset: [f64; 2],
+    /// The intrinsics are given (truth): only the pose is estimated.
+    k_known: bool,
+    /// Counted in the PASS/FAIL verdict.
+    scored: bool,
+}
+
+fn run(variant: &Variant, sigma: f64, trials: usize, seed: u64) -> Row {
+    let Variant {
+        planar,
+        pp_offset,
+        k_known,
+        ..
+    } = *variant;
+    let k = Matrix3::new(
+        FOCAL_PX,
+        0.0,
+        PRINCIPAL_POINT[0] + pp_offset[0],
+        0.0,
+        FOCAL_PX,
+        PRINCIPAL_POINT[1] + pp_offset[1],
+        0.0,
+        0.0,
+        1.0,
+    );
+    let kind = CameraModelKind::PinholeNone;
+    let mut rng = SplitMix64(seed);
+    let mut lin = Vec::new();
+    let mut ba = Vec::new();
+    let mut z_focal = Vec::new();
+    let mut failures = 0;
+    for _ in 0..trials {
+        let scene = random_view(&mut rng, &k, planar, LINES);
+        let views = vec![scene.observe(sigma, &mut rng)];
+        let init = if k_known {
+            pose_from_lines(&k, &views[0], planar).map(|t| CameraInit {
+                params: DVector::from_vec(vec![k[(0, 0)], k[(1, 1)], k[(0, 2)], k[(1, 2)]]),
+                poses: vec![Some(t)],
+                report: CameraInitReport {
+                    method: IntrinsicsMethod::DltMedian {
+                        views: 0,
+                        max_abs_skew: 0.0,
+                    },
+                    views: Vec::new(),
+                },
+            })
+        } else {
+            init_camera(&views, planar, RESOLUTION, kind)
+        };
+        let Ok(init) = init else {
+            failures += 1;
+            continue;
+        };
+        let Some(t0) = init.poses[0] else {
+            failures += 1;
+            continue;
+        };
+        let options = RefineOptions {
+            sigma_px: sigma.max(0.1),
+            fixed_intrinsics: if k_known {
+                vec![0, 1, 2, 3]
+            } else if planar {
+                vec![2, 3]
+            } else {
+                Vec::new()
+            },
+            ..RefineOptions::default()
+        };
+        let Ok(refined) = refine_camera(&views, kind, &init, &options) else {
+            failures += 1;
+            continue;
+        };
+        let Some(t1) = refined.poses[0] else {
+            failures += 1;
+            continue;
+        };
+        if let Ok(c) = &refined.covariance
+            && c[(0, 0)] > 0.0
+        {
+            z_focal.push((refined.params[0] - k[(0, 0)]).abs() / c[(0, 0)].sqrt());
+        }
+        lin.push(errors(&k, &scene.t_cam_target, init.params.as_slice(), &t0));
+        ba.push(errors(
+            &k,
+            &scene.t_cam_target,
+            refined.params.as_slice(),
+            &t1,
+        ));
+    }
+    let med = |e: &[Errors], i: usize| median(e.iter().map(|x| x.0[i]).collect());
+    Row {
+        failures,
+        lin: std::array::from_fn(|i| med(&lin, i)),
+        ba: std::array::from_fn(|i| med(&ba, i)),
+        z_focal: median(z_focal),
+    }
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let trials: usize = std::env::args()
+        .nth(1)
+        .map(|a| a.parse())
+        .transpose()?
+        .unwrap_or(100);
+    let variants = [
+        Variant {
+            name: "non-planar (DLT + RQ; BA frees fx, fy, cx, cy)",
+            planar: false,
+            pp_offset: [0.0, 0.0],
+            k_known: false,
+            scored: true,
+        },
+        Variant {
+            name: "planar (1-view IAC, pp assumed = image centre = truth; BA holds cx, cy)",
+            planar: true,
+            pp_offset: [0.0, 0.0],
+            k_known: false,
+            scored: true,
+        },
+        Variant {
+            name: "planar, true pp off the centre by (12, -8) px (the assumption is wrong)",
+            planar: true,
+            pp_offset: [12.0, -8.0],
+            k_known: false,
+            scored: false,
+        },
+        Variant {
+            name: "non-planar, K known (pose only: linear + Gauss-Newton, then BA)",
+            planar: false,
+            pp_offset: [0.0, 0.0],
+            k_known: true,
+            scored: false,
+        },
+        Variant {
+            name: "planar, K known (pose only: homography + Gauss-Newton, then BA)",
+            planar: true,
+            pp_offset: [0.0, 0.0],
+            k_known: true,
+            scored: false,
+        },
+    ];
+    println!(
+        "LECalib protocol: 1 view, {LINES} lines, {}x{}, f = {FOCAL_PX} px, target 1-3 m, {trials} trials per sigma; medians",
+        RESOLUTION[0], RESOLUTION[1]
+    );
+    let mut all_pass = true;
+    for (v, variant) in variants.iter().enumerate() {
+        println!("\n{}", variant.name);
+        println!(
+            "{:>5} {:>4} | {:>8} {:>8} | {:>8} {:>8} | {:>8} {:>8} | {:>7} {:>7} | {:>5} | {:>6} {:>6} | {:>6} {:>6} | result",
+            "σ px",
+            "fail",
+            "rot° lin",
+            "BA",
+            "tr% lin",
+            "BA",
+            "f% lin",
+            "BA",
+            "pp lin",
+            "BA",
+            "z_f",
+            "seed°",
+            "seed%",
+            "goal°",
+            "goal%"
+        );
+        for (si, &sigma) in SIGMAS.iter().enumerate() {
+            let row = run(
+                variant,
+                sigma,
+                trials,
+                0x117E_0000 + 16 * v as u64 + si as u64,
+            );
+            let seed_rot = 0.05 + (2.5 - 0.05) * sigma / 5.0;
+            let seed_tr = 5.0 * sigma / 5.0;
+            let (goal_rot, goal_tr) = if sigma == 0.0 {
+                (1e-6, 1e-6)
+            } else {
+                (0.5 * seed_rot, 0.5 * seed_tr)
+            };
+            let pass = row.failures == 0 && row.ba[0] <= goal_rot && row.ba[1] <= goal_tr;
+            if variant.scored {
+                all_pass &= pass;
+            }
+            println!(
+                "{sigma:>5.1} {:>4} | {:>8.4} {:>8.4} | {:>8.4} {:>8.4} | {:>8.4} {:>8.4} | {:>7.3} {:>7.3} | {:>5.2} | {seed_rot:>6.3} {seed_tr:>6.2} | {goal_rot:>6.3} {goal_tr:>6.2} | {}",
+                row.failures,
+                row.lin[0],
+                row.ba[0],
+                row.lin[1],
+                row.ba[1],
+                row.lin[2],
+                row.ba[2],
+                row.lin[3],
+                row.ba[3],
+                row.z_focal,
+                if pass { "PASS" } else { "FAIL" }
+            );
+        }
+    }
+    println!(
+        "\nnon-planar and planar (pp known) variants: {}",
+        if all_pass {
+            "every σ PASS (at most half the seed's error after refinement)"
+        } else {
+            "some σ FAIL"
+        }
+    );
+    Ok(())
+}
