@@ -2,6 +2,7 @@
 //!
 //! Exit codes: 0 success, 1 invalid rig or data, 2 usage or I/O error.
 
+mod detect;
 mod diff;
 mod export;
 mod inspect;
@@ -55,6 +56,13 @@ enum Command {
     Schema,
     /// Show what is in recordings: topics, types, counts, time span, resolution, point fields.
     Inspect(inspect::InspectArgs),
+    /// Detect the lines of an event camera per window: JSON and an overlay PNG per window.
+    ///
+    /// Reads the sensor's source over the capture's span, cuts it into `line_detection`
+    /// windows (`window_ms`), detects and tracks lines, and writes `window_NNNN.json` and
+    /// `window_NNNN.png` into --out. Exit codes: 0 written, 1 invalid rig file or unusable
+    /// data (unknown sensor or capture, empty span, corrupt events), 2 usage or I/O error.
+    Detect(detect::DetectArgs),
     /// Export a calibration for Kalibr, OpenCV or ROS.
     ///
     /// Formats: `kalibr` (camchain.yaml), `opencv` (FileStorage YAML with stereo R, T),
@@ -92,25 +100,14 @@ enum Command {
         #[arg(long)]
         git: bool,
     },
-    /// Write a simulated recording (EVT3 .raw per event camera, PCD per lidar revolution)
-    /// with its truth (truth.toml and truth.calib.toml).
+    /// Write a simulated recording (EVT3 .raw per event camera, PCD per lidar revolution, or
+    /// one MCAP with --mcap) with its truth (truth.toml and truth.calib.toml).
     ///
-    /// Without RIG the built-in demo rig is simulated (stereo 1280x720 event cameras and an
-    /// Ouster OS1-64 sweeping in front of a box target). Exit codes: 0 written, 2 usage or
-    /// I/O error.
-    Simulate {
-        /// Rig file (not supported yet: omit it for the demo rig).
-        rig: Option<PathBuf>,
-        /// Output directory (created if missing).
-        #[arg(long, short)]
-        out: PathBuf,
-        /// Recording length in seconds.
-        #[arg(long, default_value_t = 10.0)]
-        duration_s: f64,
-        /// Random seed.
-        #[arg(long, default_value_t = 42)]
-        seed: u64,
-    },
+    /// RIG is a rig file whose sensors have `source = { simulate = … }` and a `[simulation]`
+    /// table; without it the built-in demo rig is simulated (stereo 1280x720 event cameras
+    /// and an Ouster OS1-64 sweeping in front of a box target). Exit codes: 0 written, 1
+    /// invalid rig file or one that cannot be simulated, 2 usage or I/O error.
+    Simulate(simulate::SimulateArgs),
 }
 
 /// Parses the command line and runs the command.
@@ -128,6 +125,7 @@ pub fn run() -> ExitCode {
         Command::Plan(args) => plan::run(&args),
         Command::Solve(args) => solve::run(&args),
         Command::Schema => schema::run(),
+        Command::Detect(a) => detect::run(&a),
         Command::Inspect(a) => ExitCode::from(inspect::run(&a)),
         Command::Export { calib, format, out } => export::run(&calib, &format, out.as_ref()),
         Command::Diff {
@@ -136,11 +134,6 @@ pub fn run() -> ExitCode {
             json,
             git,
         } => diff::run(&files, fail_above_sigma, json, git),
-        Command::Simulate {
-            rig,
-            out,
-            duration_s,
-            seed,
-        } => simulate::run(rig.as_ref(), &out, duration_s, seed),
+        Command::Simulate(args) => simulate::run(&args),
     }
 }

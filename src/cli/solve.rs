@@ -75,8 +75,10 @@ impl Progress for StageProgress {
         }
         let bar = match total {
             Some(n) => ProgressBar::new(n).with_style(
-                ProgressStyle::with_template("{msg:>18} [{bar:30}] {pos}/{len} {per_sec} ETA {eta}")
-                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+                ProgressStyle::with_template(
+                    "{msg:>18} [{bar:30}] {pos}/{len} {per_sec} ETA {eta}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
             ),
             None => ProgressBar::new_spinner(),
         };
@@ -102,12 +104,10 @@ impl Progress for StageProgress {
     }
 
     fn finish(&self, summary: &str) {
-        let taken = self
-            .state
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .take();
-        let secs = taken.as_ref().map_or(0.0, |(_, t)| t.elapsed().as_secs_f64());
+        let taken = self.state.lock().unwrap_or_else(|p| p.into_inner()).take();
+        let secs = taken
+            .as_ref()
+            .map_or(0.0, |(_, t)| t.elapsed().as_secs_f64());
         if let Some((bar, _)) = taken {
             bar.finish_and_clear();
         }
@@ -142,10 +142,16 @@ fn write_outputs(
     let dir = out.parent().unwrap_or(Path::new("."));
     let stem = out
         .file_name()
-        .map(|f| f.to_string_lossy().trim_end_matches(".toml").trim_end_matches(".calib").to_string())
+        .map(|f| {
+            f.to_string_lossy()
+                .trim_end_matches(".toml")
+                .trim_end_matches(".calib")
+                .to_string()
+        })
         .unwrap_or_else(|| "rig".into());
     for f in exports {
-        let files = export(&result.calib, export_format(*f)).map_err(|e| format!("export {}: {e}", f.key()))?;
+        let files = export(&result.calib, export_format(*f))
+            .map_err(|e| format!("export {}: {e}", f.key()))?;
         for file in files {
             let path = dir.join(format!("{stem}.{}", file.name));
             write_atomically(&path, file.contents.as_bytes(), &[rig_path, out])
@@ -182,17 +188,20 @@ pub fn run(args: &SolveArgs) -> ExitCode {
             return ExitCode::from(1);
         }
     };
-    let out = args.out.clone().unwrap_or_else(|| match &loaded.rig.output.calib {
-        Some(c) => loaded.resolve(c.as_str()),
-        None => {
-            let stem = args
-                .rig
-                .file_stem()
-                .map(|s| s.to_string_lossy().to_string())
-                .unwrap_or_else(|| "rig".into());
-            loaded.base_dir.join(format!("{stem}.calib.toml"))
-        }
-    });
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| match &loaded.rig.output.calib {
+            Some(c) => loaded.resolve(c.as_str()),
+            None => {
+                let stem = args
+                    .rig
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().to_string())
+                    .unwrap_or_else(|| "rig".into());
+                loaded.base_dir.join(format!("{stem}.calib.toml"))
+            }
+        });
     if args.json {
         match rigcal::report::export::json(&result.calib) {
             Ok(s) => {

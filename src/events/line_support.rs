@@ -195,9 +195,7 @@ mod tests {
     fn undistorting_a_curved_raw_edge_gives_the_straight_line() {
         let cam = Camera::from_kalibr(
             "pinhole-radtan",
-            &[
-                600.0, 600.0, 640.0, 360.0, -0.30, 0.08, 0.001, -0.0005, 0.0,
-            ],
+            &[600.0, 600.0, 640.0, 360.0, -0.30, 0.08, 0.001, -0.0005, 0.0],
         )
         .expect("valid radtan parameters");
         let distort = |p: [f64; 2]| {

@@ -479,7 +479,8 @@ impl View<'_> {
     fn polish(&self, pose: &SE3, tolerances: &[f64], opts: &MatchOptions) -> Candidate {
         let mut pose = *pose;
         for &tol in tolerances {
-            let (_, pairs) = self.associate(&self.project_model(&pose), tol, opts.overlap_margin_px);
+            let (_, pairs) =
+                self.associate(&self.project_model(&pose), tol, opts.overlap_margin_px);
             if pairs.len() < 3 {
                 break;
             }
@@ -567,7 +568,12 @@ fn overlaps(seg: &ImageSegment, o: &Prepared, margin: f64) -> bool {
 }
 
 /// The rotation taking the orthonormal frame of `(d1, d2)` to that of `(c1, c2)`.
-fn align(d1: &Vector3<f64>, d2: &Vector3<f64>, c1: &Vector3<f64>, c2: &Vector3<f64>) -> Option<Matrix3<f64>> {
+fn align(
+    d1: &Vector3<f64>,
+    d2: &Vector3<f64>,
+    c1: &Vector3<f64>,
+    c2: &Vector3<f64>,
+) -> Option<Matrix3<f64>> {
     let frame = |x: &Vector3<f64>, y: &Vector3<f64>| -> Option<Matrix3<f64>> {
         let e1 = x.try_normalize(1e-12)?;
         let e2 = (y - e1 * e1.dot(y)).try_normalize(1e-9)?;
@@ -709,7 +715,12 @@ fn match_from_scratch(view: &View, opts: &MatchOptions) -> Result<Candidate, Mat
                         }
                         let r = view.refine_rotation(&r, &labels);
                         let (score, labels) = view.rotation_consensus(&r, tol_sin);
-                        insert_rotation(view, &mut rotations, (score, r, labels), opts.rotations_kept);
+                        insert_rotation(
+                            view,
+                            &mut rotations,
+                            (score, r, labels),
+                            opts.rotations_kept,
+                        );
                     }
                 }
             }
@@ -752,7 +763,9 @@ fn match_from_scratch(view: &View, opts: &MatchOptions) -> Result<Candidate, Mat
             if a.determinant().abs() < 1e-4 {
                 continue;
             }
-            let Some(a_inv) = a.try_inverse() else { continue };
+            let Some(a_inv) = a.try_inverse() else {
+                continue;
+            };
             drawn += 1;
             for &j0 in &groups[g[0]].lines {
                 for &j1 in &groups[g[1]].lines {
@@ -770,14 +783,23 @@ fn match_from_scratch(view: &View, opts: &MatchOptions) -> Result<Candidate, Mat
                         );
                         let t = a_inv * b;
                         // The whole target in front of the camera.
-                        let min_z = view.model.lines.iter().flatten().map(|p| (r * p + t).z).fold(f64::INFINITY, f64::min);
+                        let min_z = view
+                            .model
+                            .lines
+                            .iter()
+                            .flatten()
+                            .map(|p| (r * p + t).z)
+                            .fold(f64::INFINITY, f64::min);
                         if !(min_z > 0.05) {
                             continue;
                         }
                         hypotheses += 1;
                         let pose = SE3::from_parts(rot, t);
-                        let (score, pairs) =
-                            view.associate(&view.project_model(&pose), opts.ransac_px, opts.overlap_margin_px);
+                        let (score, pairs) = view.associate(
+                            &view.project_model(&pose),
+                            opts.ransac_px,
+                            opts.overlap_margin_px,
+                        );
                         if best.as_ref().is_none_or(|c| score > c.score) {
                             best = Some(Candidate { pose, score, pairs });
                         }
@@ -1035,8 +1057,7 @@ mod tests {
     fn box_with_thirty_percent_spurious_lines_is_matched_correctly() {
         let model = box_model();
         let spec = ViewSpec::default();
-        let (matched, correct, pairs, rot, trans, attempted) =
-            run(&model, &spec, &true_k(), 10, 1);
+        let (matched, correct, pairs, rot, trans, attempted) = run(&model, &spec, &true_k(), 10, 1);
         assert!(attempted >= 8, "{attempted}");
         assert_eq!(matched, attempted);
         assert!(correct as f64 >= 0.95 * pairs as f64, "{correct}/{pairs}");

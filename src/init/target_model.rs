@@ -89,17 +89,11 @@ impl TargetModel {
                 let mut lines = Vec::with_capacity((c + r) as usize);
                 for i in 0..c {
                     let x = (i as f64 - 0.5 * (c as f64 - 1.0)) * s;
-                    lines.push([
-                        Vector3::new(x, -half_h, 0.0),
-                        Vector3::new(x, half_h, 0.0),
-                    ]);
+                    lines.push([Vector3::new(x, -half_h, 0.0), Vector3::new(x, half_h, 0.0)]);
                 }
                 for j in 0..r {
                     let y = (j as f64 - 0.5 * (r as f64 - 1.0)) * s;
-                    lines.push([
-                        Vector3::new(-half_w, y, 0.0),
-                        Vector3::new(half_w, y, 0.0),
-                    ]);
+                    lines.push([Vector3::new(-half_w, y, 0.0), Vector3::new(half_w, y, 0.0)]);
                 }
                 TargetModel::from_lines(lines, true)
             }
@@ -173,7 +167,14 @@ fn symmetries(lines: &[[Vector3<f64>; 2]]) -> Vec<ModelSymmetry> {
     let tol = 1e-9 * scale.max(1.0);
     let same = |p: &Vector3<f64>, q: &Vector3<f64>| (p - q).norm() <= tol;
     let mut out = Vec::new();
-    for perm in [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] {
+    for perm in [
+        [0, 1, 2],
+        [0, 2, 1],
+        [1, 0, 2],
+        [1, 2, 0],
+        [2, 0, 1],
+        [2, 1, 0],
+    ] {
         for signs in 0..8u32 {
             let mut s = Matrix3::zeros();
             for (row, &col) in perm.iter().enumerate() {

@@ -8,22 +8,22 @@
 use std::path::{Path, PathBuf};
 
 use crate::config::{LoadedRig, SourceKind, SourceKindName};
-use crate::sources::{EventChunk, EventStream, SourceError};
 use crate::sources::pointcloud::PointCloud;
+use crate::sources::{EventChunk, EventStream, SourceError};
 
 use super::PipelineError;
 
 /// One sensor's data.
 #[derive(Clone, Debug, PartialEq)]
 pub enum SensorInput {
-    /// An event file (`.raw`, `.dat`, AEDAT4, ECD text).
-    EventFile(PathBuf),
-    /// An event topic of a bag.
-    EventTopic {
-        /// The bag.
-        bag: PathBuf,
-        /// The topic.
-        topic: String,
+    /// An event recording: a file (`.raw`, `.dat`, AEDAT4, ECD text) or a bag's topic.
+    Events {
+        /// The source kind.
+        kind: SourceKindName,
+        /// The file or bag.
+        path: PathBuf,
+        /// The topic, for bags.
+        topic: Option<String>,
     },
     /// A folder of `.pcd` scans, one per revolution, in file-name order.
     PcdDir(PathBuf),
@@ -59,8 +59,9 @@ impl Inputs {
             .iter()
             .filter_map(|(n, i)| {
                 let p = match i {
-                    SensorInput::EventFile(p) | SensorInput::PcdDir(p) | SensorInput::KittiDir(p) => p,
-                    SensorInput::EventTopic { bag, .. } => bag,
+                    SensorInput::Events { path, .. }
+                    | SensorInput::PcdDir(path)
+                    | SensorInput::KittiDir(path) => path,
                     SensorInput::Unsupported(_) => return None,
                 };
                 Some((n.clone(), p.clone(), self.simulated.contains(n)))
@@ -82,12 +83,10 @@ pub fn resolve_inputs(
         .iter()
         .any(|s| matches!(s.source.kind(), Some(SourceKind::Simulate(_))));
     let sim_files = if simulated {
-        Some(crate::sim::cache::simulated_recording(
-            &loaded.rig,
-            &loaded.path,
-            progress,
+        Some(
+            crate::sim::cache::simulated_recording(&loaded.rig, &loaded.path, progress)
+                .map_err(|e| PipelineError::Simulation(e.to_string()))?,
         )
-        .map_err(|e| PipelineError::Simulation(e.to_string()))?)
     } else {
         None
     };
@@ -99,9 +98,13 @@ pub fn resolve_inputs(
                 let files = sim_files
                     .as_ref()
                     .expect("simulated sensors imply a simulated recording");
-                match files.sensor_path(&name) {
-                    Some(p) if s.kind.is_camera() => SensorInput::EventFile(p.to_path_buf()),
-                    Some(p) => SensorInput::PcdDir(p.to_path_buf()),
+                match files.sensors.get(&name) {
+                    Some(p) if s.kind.is_camera() => SensorInput::Events {
+                        kind: SourceKindName::Raw,
+                        path: p.clone(),
+                        topic: None,
+                    },
+                    Some(p) => SensorInput::PcdDir(p.clone()),
                     None => SensorInput::Unsupported(format!(
                         "the simulator wrote no data for `{name}`"
                     )),
@@ -114,15 +117,15 @@ pub fn resolve_inputs(
                         SourceKindName::Raw
                         | SourceKindName::Dat
                         | SourceKindName::Aedat4
-                        | SourceKindName::Text,
+                        | SourceKindName::Text
+                        | SourceKindName::Mcap
+                        | SourceKindName::Rosbag2,
                         _,
-                    ) => SensorInput::EventFile(p),
-                    (SourceKindName::Mcap | SourceKindName::Rosbag2, Some(t)) if s.kind.is_camera() => {
-                        SensorInput::EventTopic {
-                            bag: p,
-                            topic: t.to_string(),
-                        }
-                    }
+                    ) if s.kind == crate::config::SensorKind::EventCamera => SensorInput::Events {
+                        kind,
+                        path: p,
+                        topic: topic.map(|t| t.to_string()),
+                    },
                     (SourceKindName::PcdDir, _) => SensorInput::PcdDir(p),
                     (SourceKindName::KittiDir, _) => SensorInput::KittiDir(p),
                     (k, _) => SensorInput::Unsupported(format!(
@@ -143,10 +146,9 @@ pub fn resolve_inputs(
 /// Opens an event input as a stream.
 pub fn open_events(input: &SensorInput) -> Result<Box<dyn EventStream>, PipelineError> {
     match input {
-        SensorInput::EventFile(p) => Ok(crate::sources::open_event_file(p)?),
-        SensorInput::EventTopic { bag, topic } => {
-            Ok(crate::sources::bag_event_stream::open_bag_event_stream(bag, topic)?)
-        }
+        SensorInput::Events { kind, path, topic } => Ok(
+            crate::sources::event_source::open_event_source(*kind, path, topic.as_deref())?,
+        ),
         SensorInput::Unsupported(why) => Err(PipelineError::Input(why.clone())),
         other => Err(PipelineError::Input(format!(
             "{other:?} is not an event source"
@@ -220,7 +222,10 @@ pub fn lidar_scans(input: &SensorInput) -> Result<Vec<PathBuf>, PipelineError> {
 
 /// Reads one scan.
 pub fn read_scan(path: &Path) -> Result<PointCloud, SourceError> {
-    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("bin")) {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("bin"))
+    {
         crate::sources::kitti_bin::read_kitti_bin(path)
     } else {
         crate::sources::pcd::read_pcd(path)

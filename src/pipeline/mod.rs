@@ -265,7 +265,9 @@ pub fn calibrate(
     // 4. cameras
     let mut stages: Vec<CameraStage> = Vec::new();
     for cam in &plan.cameras {
-        match camera_stage(loaded, &plan, cam, &inputs, &instants, &model, options, progress) {
+        match camera_stage(
+            loaded, &plan, cam, &inputs, &instants, &model, options, progress,
+        ) {
             Ok(s) => stages.push(s),
             Err(why) => incomplete.push(format!("camera `{}`: {why}", cam.name)),
         }
@@ -336,7 +338,11 @@ pub fn calibrate(
             continue;
         };
         for (view, j, pts) in &s.lines {
-            let sym = rig_init.symmetry.get(&(s.name.clone(), *view)).copied().unwrap_or(0);
+            let sym = rig_init
+                .symmetry
+                .get(&(s.name.clone(), *view))
+                .copied()
+                .unwrap_or(0);
             let Some(jj) = symmetry::map_line(&model.lines, &symmetries[sym], *j, 1e-6) else {
                 continue;
             };
@@ -389,7 +395,10 @@ pub fn calibrate(
 }
 
 fn span_ns(span_s: [f64; 2]) -> (i64, i64) {
-    ((span_s[0] * 1e9).round() as i64, (span_s[1] * 1e9).round() as i64)
+    (
+        (span_s[0] * 1e9).round() as i64,
+        (span_s[1] * 1e9).round() as i64,
+    )
 }
 
 /// The rig's `[solve]` options as solver options.
@@ -416,7 +425,11 @@ fn view_cones(plan: &Plan, lidar: &crate::plan::LidarPlan) -> Vec<ViewCone> {
         return Vec::new();
     };
     let mut cones = Vec::new();
-    for c in plan.cameras.iter().filter(|c| lidar.cameras.contains(&c.name)) {
+    for c in plan
+        .cameras
+        .iter()
+        .filter(|c| lidar.cameras.contains(&c.name))
+    {
         let t_ref_cam = if c.is_reference {
             Some(SE3::IDENTITY)
         } else {
@@ -466,9 +479,11 @@ fn camera_stage(
         (Some(f), None) => params[1] = f,
         (None, Some(f)) => params[0] = f,
         (None, None) => {
-            return Err("no focal-length guess (`guess = { fx = …, fy = … }`): matching lines \
+            return Err(
+                "no focal-length guess (`guess = { fx = …, fy = … }`): matching lines \
                         to the target needs one"
-                .into());
+                    .into(),
+            );
         }
     }
     let guess_camera = cam
@@ -481,7 +496,7 @@ fn camera_stage(
         .iter()
         .find(|c| c.name.as_str() == cam.name)
         .ok_or("only event cameras are calibrated by `solve` so far (frame cameras: planned)")?;
-    let line_params = crate::events::LineParams::from_config(&ev.line_detection, w, h);
+    let line_params = crate::events::LineParams::from_rig(w, h, &ev.line_detection);
     let window_ns = (ev.line_detection.window_ms() * 1e6) as i64;
     let mine: Vec<(u32, i64)> = instants
         .iter()
@@ -521,7 +536,11 @@ fn camera_stage(
             "the target was matched in {} of {} views, at least 3 are needed (first reasons: {})",
             matched.len(),
             views.len(),
-            if why.is_empty() { "too few lines".to_string() } else { why.join("; ") }
+            if why.is_empty() {
+                "too few lines".to_string()
+            } else {
+                why.join("; ")
+            }
         ));
     }
     let fixed: Vec<usize> = cam

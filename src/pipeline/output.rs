@@ -19,8 +19,8 @@ use crate::geometry::SE3;
 use crate::graph::Key;
 use crate::plan::Plan;
 use crate::report::calib_file::{
-    CalibFile, CameraCalib, CameraKind, CaptureSpan, Extrinsic, InputFile, LidarCalib,
-    Provenance, ResidualStats, SolverStats, StereoPair, INTRINSIC_NAMES,
+    CalibFile, CameraCalib, CameraKind, CaptureSpan, Extrinsic, INTRINSIC_NAMES, InputFile,
+    LidarCalib, Provenance, ResidualStats, SolverStats, StereoPair,
 };
 use crate::report::named_values::NamedValues;
 use crate::solve::{CovarianceOptions, ObservabilityOptions, covariance, observability};
@@ -55,13 +55,18 @@ fn hex(b: &[u8]) -> String {
 }
 
 /// Inputs for provenance: files hashed; a folder as the hash of its files' hashes in name order.
-fn input_files(loaded: &LoadedRig, inputs: &[(String, std::path::PathBuf, bool)]) -> Vec<InputFile> {
+fn input_files(
+    loaded: &LoadedRig,
+    inputs: &[(String, std::path::PathBuf, bool)],
+) -> Vec<InputFile> {
     let mut out = Vec::new();
     for (_, path, simulated) in inputs {
         let shown = if *simulated {
             format!(
                 "simulated/{}",
-                path.file_name().map(|f| f.to_string_lossy()).unwrap_or_default()
+                path.file_name()
+                    .map(|f| f.to_string_lossy())
+                    .unwrap_or_default()
             )
         } else {
             path.strip_prefix(&loaded.base_dir)
@@ -98,7 +103,11 @@ fn input_files(loaded: &LoadedRig, inputs: &[(String, std::path::PathBuf, bool)]
 }
 
 fn stats(sensor: &str, factor: &str, unit: &str, values: &[f64], outliers: u64) -> ResidualStats {
-    let mut abs: Vec<f64> = values.iter().map(|v| v.abs()).filter(|v| v.is_finite()).collect();
+    let mut abs: Vec<f64> = values
+        .iter()
+        .map(|v| v.abs())
+        .filter(|v| v.is_finite())
+        .collect();
     abs.sort_by(f64::total_cmp);
     let n = abs.len();
     ResidualStats {
@@ -216,9 +225,13 @@ pub fn build_calibration(
                 .map_or([0, 0], |k| k.resolution),
             topic: None,
             intrinsics: NamedValues::from_pairs(&INTRINSIC_NAMES, &p[..4]),
-            intrinsics_sigma: s.as_ref().map(|s| NamedValues::from_pairs(&INTRINSIC_NAMES, &s[..4])),
+            intrinsics_sigma: s
+                .as_ref()
+                .map(|s| NamedValues::from_pairs(&INTRINSIC_NAMES, &s[..4])),
             distortion: NamedValues::from_pairs(&names[4..], &p[4..]),
-            distortion_sigma: s.as_ref().map(|s| NamedValues::from_pairs(&names[4..], &s[4..])),
+            distortion_sigma: s
+                .as_ref()
+                .map(|s| NamedValues::from_pairs(&names[4..], &s[4..])),
             extrinsic: Extrinsic::from_pose(&t_ref_cam, ext_sigma),
         });
     }
@@ -259,7 +272,13 @@ pub fn build_calibration(
             .iter()
             .filter(|&&i| graph.lines[i].camera == ci)
             .count();
-        calib.residuals.push(stats(&c.name, "line reprojection (RMS per line)", "px", &v, rejected as u64));
+        calib.residuals.push(stats(
+            &c.name,
+            "line reprojection (RMS per line)",
+            "px",
+            &v,
+            rejected as u64,
+        ));
     }
     for (li, l) in graph.lidars.iter().enumerate() {
         let v: Vec<f64> = graph
@@ -278,7 +297,9 @@ pub fn build_calibration(
             .iter()
             .filter(|&&i| graph.planes[i].lidar == li)
             .count();
-        calib.residuals.push(stats(&l.name, "point-to-plane", "m", &v, rejected as u64));
+        calib
+            .residuals
+            .push(stats(&l.name, "point-to-plane", "m", &v, rejected as u64));
     }
     for (l, cert) in &rig_init.certificates {
         warnings.push(format!("lidar `{l}` initialisation: {cert}"));
@@ -323,7 +344,11 @@ fn summary_text(
     let mut s = String::new();
     let _ = writeln!(s, "rig `{}`, reference `{}`", calib.rig, calib.reference);
     for c in &calib.cameras {
-        let _ = writeln!(s, "\n{} ({} {}x{})", c.name, c.model, c.resolution[0], c.resolution[1]);
+        let _ = writeln!(
+            s,
+            "\n{} ({} {}x{})",
+            c.name, c.model, c.resolution[0], c.resolution[1]
+        );
         if let Some(st) = stages.iter().find(|st| st.name == c.name) {
             let _ = writeln!(
                 s,
@@ -338,9 +363,23 @@ fn summary_text(
             .intrinsics
             .0
             .iter()
-            .map(|(n, v)| (n, *v, c.intrinsics_sigma.as_ref().and_then(|s| s.get(n)), tc.and_then(|t| t.intrinsics.get(n)), "px"))
+            .map(|(n, v)| {
+                (
+                    n,
+                    *v,
+                    c.intrinsics_sigma.as_ref().and_then(|s| s.get(n)),
+                    tc.and_then(|t| t.intrinsics.get(n)),
+                    "px",
+                )
+            })
             .chain(c.distortion.0.iter().map(|(n, v)| {
-                (n, *v, c.distortion_sigma.as_ref().and_then(|s| s.get(n)), tc.and_then(|t| t.distortion.get(n)), "")
+                (
+                    n,
+                    *v,
+                    c.distortion_sigma.as_ref().and_then(|s| s.get(n)),
+                    tc.and_then(|t| t.distortion.get(n)),
+                    "",
+                )
             }));
         for (n, v, sg, tv, unit) in rows {
             let prec = if unit == "px" { 3 } else { 5 };
@@ -354,11 +393,23 @@ fn summary_text(
             }
             let _ = writeln!(s);
         }
-        extrinsic_lines(&mut s, &c.name, &calib.reference, &c.extrinsic, truth.and_then(|t| t.extrinsic(&c.name)));
+        extrinsic_lines(
+            &mut s,
+            &c.name,
+            &calib.reference,
+            &c.extrinsic,
+            truth.and_then(|t| t.extrinsic(&c.name)),
+        );
     }
     for l in &calib.lidars {
         let _ = writeln!(s, "\n{} (lidar)", l.name);
-        extrinsic_lines(&mut s, &l.name, &calib.reference, &l.extrinsic, truth.and_then(|t| t.extrinsic(&l.name)));
+        extrinsic_lines(
+            &mut s,
+            &l.name,
+            &calib.reference,
+            &l.extrinsic,
+            truth.and_then(|t| t.extrinsic(&l.name)),
+        );
     }
     if let (Some(t), [a, b]) = (truth, &calib.cameras[..]) {
         relative_error(&mut s, calib, t, &a.name, &b.name);
@@ -385,13 +436,23 @@ fn summary_text(
         }
     }
     if !incomplete.is_empty() {
-        let _ = writeln!(s, "\nINCOMPLETE: {} item(s) could not be estimated (see warnings)", incomplete.len());
+        let _ = writeln!(
+            s,
+            "\nINCOMPLETE: {} item(s) could not be estimated (see warnings)",
+            incomplete.len()
+        );
     }
     let _ = writeln!(s, "\nsolver:\n{}", solution.summary.brief_report());
     s
 }
 
-fn extrinsic_lines(s: &mut String, name: &str, reference: &str, e: &Extrinsic, truth: Option<&Extrinsic>) {
+fn extrinsic_lines(
+    s: &mut String,
+    name: &str,
+    reference: &str,
+    e: &Extrinsic,
+    truth: Option<&Extrinsic>,
+) {
     let sx = e.sigma_xyz_m;
     let sr = e.sigma_rot_deg;
     let _ = writeln!(
@@ -403,7 +464,8 @@ fn extrinsic_lines(s: &mut String, name: &str, reference: &str, e: &Extrinsic, t
         e.rpy_deg[0],
         e.rpy_deg[1],
         e.rpy_deg[2],
-        sr.map(|r| format!(" (σ rot [{:.4}, {:.4}, {:.4}] deg)", r[0], r[1], r[2])).unwrap_or_default()
+        sr.map(|r| format!(" (σ rot [{:.4}, {:.4}, {:.4}] deg)", r[0], r[1], r[2]))
+            .unwrap_or_default()
     );
     if let (Some(t), Some(a), Some(b)) = (truth, e.pose(), truth.and_then(|t| t.pose())) {
         let d = b.inverse().compose(&a);
@@ -419,7 +481,12 @@ fn extrinsic_lines(s: &mut String, name: &str, reference: &str, e: &Extrinsic, t
 
 fn relative_error(s: &mut String, calib: &CalibFile, truth: &CalibFile, a: &str, b: &str) {
     let rel = |c: &CalibFile| -> Option<SE3> {
-        Some(c.extrinsic(a)?.pose()?.inverse().compose(&c.extrinsic(b)?.pose()?))
+        Some(
+            c.extrinsic(a)?
+                .pose()?
+                .inverse()
+                .compose(&c.extrinsic(b)?.pose()?),
+        )
     };
     if let (Some(x), Some(y)) = (rel(calib), rel(truth)) {
         let d = y.inverse().compose(&x);

@@ -179,7 +179,8 @@ impl RigGraph {
             if let Some(t) = c.t_rig_cam {
                 let k = Key::extrinsic(&c.name);
                 p.insert(k.clone(), t);
-                p.set_coordinate_names(&k, &POSE_NAMES).map_err(|e| err(&e))?;
+                p.set_coordinate_names(&k, &POSE_NAMES)
+                    .map_err(|e| err(&e))?;
                 if c.extrinsic_fixed {
                     p.set_constant(&k).map_err(|e| err(&e))?;
                 }
@@ -189,7 +190,8 @@ impl RigGraph {
             if let Some(t) = l.t_rig_lidar {
                 let k = Key::extrinsic(&l.name);
                 p.insert(k.clone(), t);
-                p.set_coordinate_names(&k, &POSE_NAMES).map_err(|e| err(&e))?;
+                p.set_coordinate_names(&k, &POSE_NAMES)
+                    .map_err(|e| err(&e))?;
             }
         }
         for (&v, t) in &self.target_poses {
@@ -218,7 +220,10 @@ impl RigGraph {
                 o.points.clone(),
             )
             .map_err(|e| err(&e))?;
-            line_block[i] = Some(p.add_factor(Box::new(f), px.clone(), loss.clone()).map_err(|e| err(&e))?);
+            line_block[i] = Some(
+                p.add_factor(Box::new(f), px.clone(), loss.clone())
+                    .map_err(|e| err(&e))?,
+            );
         }
         let mut plane_block = vec![None; self.planes.len()];
         for (i, o) in self.planes.iter().enumerate() {
@@ -233,7 +238,10 @@ impl RigGraph {
             let Some(f) = PointToPlaneFactor::new(o.point, o.normal, o.d, chain) else {
                 continue;
             };
-            plane_block[i] = Some(p.add_factor(Box::new(f), m.clone(), loss.clone()).map_err(|e| err(&e))?);
+            plane_block[i] = Some(
+                p.add_factor(Box::new(f), m.clone(), loss.clone())
+                    .map_err(|e| err(&e))?,
+            );
         }
         Ok((p, line_block, plane_block))
     }
@@ -335,7 +343,12 @@ fn residuals(
 
 /// Flags values beyond `median + max(3 · 1.4826 · MAD, 2 σ)`; `None`s are never flagged.
 fn outliers(values: &[Option<f64>], sigma: f64) -> Vec<bool> {
-    let mut v: Vec<f64> = values.iter().flatten().copied().filter(|x| x.is_finite()).collect();
+    let mut v: Vec<f64> = values
+        .iter()
+        .flatten()
+        .copied()
+        .filter(|x| x.is_finite())
+        .collect();
     if v.len() < 8 {
         return vec![false; values.len()];
     }

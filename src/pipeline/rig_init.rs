@@ -134,12 +134,10 @@ pub fn initialise_rig(
     warnings: &mut Vec<String>,
 ) -> RigInit {
     let mut out = RigInit::default();
-    let Some(anchor) = stages.iter().max_by(|a, b| {
-        a.poses
-            .len()
-            .cmp(&b.poses.len())
-            .then(b.name.cmp(&a.name))
-    }) else {
+    let Some(anchor) = stages
+        .iter()
+        .max_by(|a, b| a.poses.len().cmp(&b.poses.len()).then(b.name.cmp(&a.name)))
+    else {
         return out;
     };
     // cameras relative to the anchor
@@ -194,9 +192,13 @@ pub fn initialise_rig(
         }
         match solve_pose_sdp(&terms) {
             Ok(sdp) => {
-                let t_anchor_lidar = SE3::from_parts(SO3::from_rotation(&sdp.rotation), sdp.translation);
+                let t_anchor_lidar =
+                    SE3::from_parts(SO3::from_rotation(&sdp.rotation), sdp.translation);
                 let cert = format!("{}", sdp.certificate);
-                parts.push(format!("{}→{} SDP over {n_views} views: {cert}", l.name, anchor.name));
+                parts.push(format!(
+                    "{}→{} SDP over {n_views} views: {cert}",
+                    l.name, anchor.name
+                ));
                 out.certificates.push((l.name.clone(), cert));
                 t_anchor.insert(l.name.clone(), t_anchor_lidar);
             }
@@ -218,7 +220,8 @@ pub fn initialise_rig(
     };
     let t_ref_anchor = t_anchor_ref.inverse();
     for (name, t) in &t_anchor {
-        out.t_ref_sensor.insert(name.clone(), t_ref_anchor.compose(t));
+        out.t_ref_sensor
+            .insert(name.clone(), t_ref_anchor.compose(t));
     }
     // target poses: from the anchor where it saw the view, else from another placed camera
     for s in std::iter::once(anchor).chain(stages.iter().filter(|s| s.name != anchor.name)) {
@@ -265,9 +268,7 @@ pub fn add_plane_observations(
         let Some(lv) = lidar_views.get(&(li, cc)).and_then(|v| v.get(i)) else {
             continue;
         };
-        let viewpoint = t_ref_target
-            .inverse()
-            .act(t_ref_lidar.translation());
+        let viewpoint = t_ref_target.inverse().act(t_ref_lidar.translation());
         for f in &lv.faces {
             let Some(plane) = shape.face_plane(f.normal_axis, &viewpoint) else {
                 continue;

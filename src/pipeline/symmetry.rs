@@ -17,7 +17,14 @@ use crate::geometry::{SE3, SO3};
 /// the identity first.
 pub fn line_symmetries(lines: &[[Vector3<f64>; 2]], tol: f64) -> Vec<SE3> {
     let mut out = vec![SE3::IDENTITY];
-    for perm in [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] {
+    for perm in [
+        [0, 1, 2],
+        [0, 2, 1],
+        [1, 0, 2],
+        [1, 2, 0],
+        [2, 0, 1],
+        [2, 1, 0],
+    ] {
         for signs in 0..8u32 {
             let mut m = Matrix3::<f64>::zeros();
             for (row, &col) in perm.iter().enumerate() {
@@ -93,9 +100,7 @@ mod tests {
             for j in 0..lines.len() {
                 let k = map_line(&lines, &s, j, 1e-6).expect("a symmetry maps lines to lines");
                 let back = s.act(&lines[k][0]);
-                assert!(
-                    (back - lines[j][0]).norm() < 1e-9 || (back - lines[j][1]).norm() < 1e-9
-                );
+                assert!((back - lines[j][0]).norm() < 1e-9 || (back - lines[j][1]).norm() < 1e-9);
                 seen[k] = true;
             }
             assert!(seen.iter().all(|&b| b), "a permutation of the lines");
