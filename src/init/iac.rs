@@ -10,6 +10,7 @@
 //! and `b = (B₁₁, B₂₂, B₁₃, B₂₃, B₃₃)` has 4 degrees of freedom: **2 views** suffice.
 //! With **1 view** the principal point is assumed at the image centre
 //! `((w − 1)/2, (h − 1)/2)` (LECalib's "cx, cy fixed or known"), leaving `(B₁₁, B₂₂, B₃₃)`;
+//! when noise makes that conic indefinite, square pixels are assumed too (`B₁₁ = B₂₂`).
 //! [`IacModel`] reports which assumption was used. Before solving, homographies are
 //! normalised by `N` (image centre to the origin, scale `(w + h)/2`), which keeps zero skew
 //! and maps the assumed principal point to 0.
@@ -31,6 +32,9 @@ pub enum IacModel {
     /// Zero skew and the principal point at the image centre (1 view): `fx, fy` estimated,
     /// `cx, cy` assumed.
     CentredPrincipalPoint,
+    /// 1 view when [`IacModel::CentredPrincipalPoint`] gives no positive-definite conic
+    /// (noise on a weakly tilted view): also square pixels, `fx = fy` estimated.
+    CentredSquarePixels,
 }
 
 impl std::fmt::Display for IacModel {
@@ -39,6 +43,9 @@ impl std::fmt::Display for IacModel {
             IacModel::ZeroSkew => f.write_str("zero skew; fx, fy, cx, cy estimated"),
             IacModel::CentredPrincipalPoint => f.write_str(
                 "one view: zero skew and the principal point ASSUMED at the image centre; fx, fy estimated",
+            ),
+            IacModel::CentredSquarePixels => f.write_str(
+                "one view: zero skew, principal point at the image centre and square pixels ASSUMED (the two-focal solution was not positive definite); f estimated",
             ),
         }
     }
@@ -71,6 +78,75 @@ fn v(h: &Matrix3<f64>, i: usize, j: usize) -> [f64; 6] {
     ]
 }
 
+/// `K_n` (normalised image) from the normalised homographies `hn` under `model`.
+fn solve_iac(hn: &[Matrix3<f64>], model: IacModel) -> Result<Matrix3<f64>, LineInitError> {
+    // Each unknown is a sum of entries of b = (B11, B12, B22, B13, B23, B33).
+    let unknowns: &[&[usize]] = match model {
+        IacModel::ZeroSkew => &[&[0], &[2], &[3], &[4], &[5]],
+        IacModel::CentredPrincipalPoint => &[&[0], &[2], &[5]],
+        IacModel::CentredSquarePixels => &[&[0, 2], &[5]],
+    };
+    let mut a = DMatrix::zeros(2 * hn.len(), unknowns.len());
+    for (view, h) in hn.iter().enumerate() {
+        let v12 = v(h, 0, 1);
+        let v11 = v(h, 0, 0);
+        let v22 = v(h, 1, 1);
+        let rows = [v12, std::array::from_fn(|k| v11[k] - v22[k])];
+        for (e, row) in rows.iter().enumerate() {
+            let coef: Vec<f64> = unknowns
+                .iter()
+                .map(|u| u.iter().map(|&c| row[c]).sum())
+                .collect();
+            let norm = coef.iter().map(|c| c * c).sum::<f64>().sqrt();
+            let norm = if norm > 0.0 { norm } else { 1.0 };
+            for (k, c) in coef.iter().enumerate() {
+                a[(2 * view + e, k)] = c / norm;
+            }
+        }
+    }
+    let (sol, ratio) = null_vector(&a);
+    if ratio < DEGENERACY_RATIO {
+        return Err(LineInitError::Degenerate {
+            what: "image of the absolute conic (views of too similar orientation)",
+            ratio,
+        });
+    }
+    let mut b = [0.0; 6];
+    for (k, u) in unknowns.iter().enumerate() {
+        for &c in u.iter() {
+            b[c] = sol[k];
+        }
+    }
+    if b[0] < 0.0 {
+        b.iter_mut().for_each(|x| *x = -*x);
+    }
+    let [b11, _, b22, b13, b23, b33] = b;
+    if !(b11 > 0.0 && b22 > 0.0) {
+        return Err(LineInitError::NoIntrinsics(format!(
+            "the image of the absolute conic is not positive definite (B11 = {b11:.3e}, B22 = {b22:.3e}): too little perspective in the views"
+        )));
+    }
+    let cx = -b13 / b11;
+    let cy = -b23 / b22;
+    let mu = b33 - b13 * b13 / b11 - b23 * b23 / b22;
+    if mu.is_nan() || mu <= 0.0 {
+        return Err(LineInitError::NoIntrinsics(format!(
+            "the image of the absolute conic is not positive definite (μ = {mu:.3e}): too little perspective in the views"
+        )));
+    }
+    Ok(Matrix3::new(
+        (mu / b11).sqrt(),
+        0.0,
+        cx,
+        0.0,
+        (mu / b22).sqrt(),
+        cy,
+        0.0,
+        0.0,
+        1.0,
+    ))
+}
+
 /// `K` (zero skew) from the homographies of ≥ 1 views of a planar target (see the module
 /// docs), for an image of `resolution = [width, height]` pixels.
 pub fn intrinsics_from_homographies(
@@ -97,76 +173,29 @@ pub fn intrinsics_from_homographies(
         0.0,
         1.0,
     );
-    let model = if homographies.len() >= 2 {
-        IacModel::ZeroSkew
-    } else {
-        IacModel::CentredPrincipalPoint
-    };
-    // Columns of b used: (B11, B22, B13, B23, B33) or (B11, B22, B33).
-    let cols: &[usize] = match model {
-        IacModel::ZeroSkew => &[0, 2, 3, 4, 5],
-        IacModel::CentredPrincipalPoint => &[0, 2, 5],
-    };
-    let mut a = DMatrix::zeros(2 * homographies.len(), cols.len());
-    for (view, hm) in homographies.iter().enumerate() {
-        let hn = n * hm;
-        let hn = hn / hn.norm();
-        let v12 = v(&hn, 0, 1);
-        let v11 = v(&hn, 0, 0);
-        let v22 = v(&hn, 1, 1);
-        let rows = [v12, std::array::from_fn(|k| v11[k] - v22[k])];
-        for (e, row) in rows.iter().enumerate() {
-            let norm = cols.iter().map(|&c| row[c] * row[c]).sum::<f64>().sqrt();
-            let norm = if norm > 0.0 { norm } else { 1.0 };
-            for (k, &c) in cols.iter().enumerate() {
-                a[(2 * view + e, k)] = row[c] / norm;
-            }
-        }
-    }
-    if !a.iter().all(|x| x.is_finite()) {
+    let hn: Vec<Matrix3<f64>> = homographies
+        .iter()
+        .map(|h| {
+            let hn = n * h;
+            hn / hn.norm()
+        })
+        .collect();
+    if !hn.iter().all(|h| h.iter().all(|x| x.is_finite())) {
         return Err(LineInitError::NoIntrinsics(
             "a homography is not finite".into(),
         ));
     }
-    let (sol, ratio) = null_vector(&a);
-    if ratio < DEGENERACY_RATIO {
-        return Err(LineInitError::Degenerate {
-            what: "image of the absolute conic (views of too similar orientation)",
-            ratio,
-        });
-    }
-    let mut b = [0.0; 6];
-    for (k, &c) in cols.iter().enumerate() {
-        b[c] = sol[k];
-    }
-    if b[0] < 0.0 {
-        b.iter_mut().for_each(|x| *x = -*x);
-    }
-    let [b11, _, b22, b13, b23, b33] = b;
-    if !(b11 > 0.0 && b22 > 0.0) {
-        return Err(LineInitError::NoIntrinsics(format!(
-            "the image of the absolute conic is not positive definite (B11 = {b11:.3e}, B22 = {b22:.3e}): too little perspective in the views"
-        )));
-    }
-    let cx = -b13 / b11;
-    let cy = -b23 / b22;
-    let mu = b33 - b13 * b13 / b11 - b23 * b23 / b22;
-    if mu.is_nan() || mu <= 0.0 {
-        return Err(LineInitError::NoIntrinsics(format!(
-            "the image of the absolute conic is not positive definite (μ = {mu:.3e}): too little perspective in the views"
-        )));
-    }
-    let kn = Matrix3::new(
-        (mu / b11).sqrt(),
-        0.0,
-        cx,
-        0.0,
-        (mu / b22).sqrt(),
-        cy,
-        0.0,
-        0.0,
-        1.0,
-    );
+    let (model, kn) = if hn.len() >= 2 {
+        (IacModel::ZeroSkew, solve_iac(&hn, IacModel::ZeroSkew)?)
+    } else {
+        match solve_iac(&hn, IacModel::CentredPrincipalPoint) {
+            Ok(kn) => (IacModel::CentredPrincipalPoint, kn),
+            Err(first) => match solve_iac(&hn, IacModel::CentredSquarePixels) {
+                Ok(kn) => (IacModel::CentredSquarePixels, kn),
+                Err(_) => return Err(first),
+            },
+        }
+    };
     let k = n
         .try_inverse()
         .expect("N has a positive scale, so it is invertible")
@@ -181,4 +210,40 @@ pub fn intrinsics_from_homographies(
         model,
         views: homographies.len(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::init::homography_from_lines;
+    use crate::rng::SplitMix64;
+    use crate::testing::line_scene::{RESOLUTION, k_true, random_view};
+
+    #[test]
+    fn square_pixel_fallback_recovers_a_square_pixel_camera_from_one_view() {
+        let mut rng = SplitMix64(21);
+        let scene = random_view(&mut rng, &k_true(), true, 10);
+        let h = homography_from_lines(&scene.observe(0.0, &mut rng)).expect("planar");
+        let [w, hh] = RESOLUTION.map(f64::from);
+        let s0 = (w + hh) / 2.0;
+        let n = Matrix3::new(
+            1.0 / s0,
+            0.0,
+            -(w - 1.0) / 2.0 / s0,
+            0.0,
+            1.0 / s0,
+            -(hh - 1.0) / 2.0 / s0,
+            0.0,
+            0.0,
+            1.0,
+        );
+        let kn = solve_iac(&[n * h], IacModel::CentredSquarePixels).expect("tilted view");
+        let k = n.try_inverse().unwrap() * kn;
+        assert!((k - k_true()).norm() < 1e-6, "{k}");
+        assert!(
+            IacModel::CentredSquarePixels
+                .to_string()
+                .contains("square pixels ASSUMED")
+        );
+    }
 }

@@ -347,3 +347,52 @@ fn protocol_scene_lines_are_visible_and_long() {
         }
     }
 }
+
+#[test]
+fn noisy_non_planar_views_give_k_within_bounds_and_the_median_resists_a_bad_view() {
+    let mut rng = SplitMix64(10);
+    let k = k_true();
+    let mut views: Vec<Vec<LineObservation>> = (0..5)
+        .map(|_| random_view(&mut rng, &k, false, 25).observe(0.5, &mut rng))
+        .collect();
+    // One view's lines all observed 25 px off: its DLT K is wrong, the median is not.
+    views[3].iter_mut().for_each(|o| {
+        o.points
+            .iter_mut()
+            .for_each(|p| *p += Vector2::new(25.0, 0.0))
+    });
+    let init =
+        init_camera(&views, false, RESOLUTION, CameraModelKind::PinholeNone).expect("five views");
+    let p = &init.params;
+    // Measured: fx, fy within 0.05 %, pp within 6 px (a single view pins the principal
+    // point only loosely); bounds with margin.
+    assert!(((p[0] - 1650.0) / 1650.0).abs() < 0.005 && ((p[1] - 1650.0) / 1650.0).abs() < 0.005);
+    assert!((p[2] - 639.5).abs() < 10.0 && (p[3] - 359.5).abs() < 10.0);
+    assert!(matches!(
+        init.report.method,
+        IntrinsicsMethod::DltMedian { views: 5, .. }
+    ));
+}
+
+#[test]
+fn refine_camera_with_every_intrinsic_held_refines_only_the_poses() {
+    let mut rng = SplitMix64(11);
+    let k = k_true();
+    let scene = random_view(&mut rng, &k, false, 10);
+    let views = vec![scene.observe(1.0, &mut rng)];
+    let kind = CameraModelKind::PinholeNone;
+    let mut init = init_camera(&views, false, RESOLUTION, kind).expect("10 lines");
+    init.params = nalgebra::DVector::from_vec(vec![1650.0, 1650.0, 639.5, 359.5]);
+    let options = RefineOptions {
+        fixed_intrinsics: vec![0, 1, 2, 3],
+        ..RefineOptions::default()
+    };
+    let refined = refine_camera(&views, kind, &init, &options).expect("poses only");
+    assert_eq!(refined.params, init.params);
+    assert!(matches!(
+        refined.covariance,
+        Err(crate::solve::CovarianceError::NotEstimated(_))
+    ));
+    let t = refined.poses[0].expect("posed");
+    assert!(rotation_error_deg(&scene.t_cam_target, &t) < 0.5);
+}

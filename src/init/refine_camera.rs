@@ -243,15 +243,23 @@ pub fn refine_camera(
         .fold((0.0, 0usize), |(s, n), r| (s + r * r, n + 1));
     let rms_px = if n == 0 { 0.0 } else { (sum / n as f64).sqrt() };
     let ik = intrinsics_key();
-    let covariance = covariance(
-        &built.problem,
-        std::slice::from_ref(&ik),
-        &CovarianceOptions::default(),
-    )
-    .map(|c| c.block(&ik).cloned().unwrap_or_default());
-    let warnings = observability(&built.problem, &ObservabilityOptions::default())
-        .map(|o| o.warnings())
-        .unwrap_or_default();
+    // With every intrinsic held there is nothing to take a covariance of (and the solver's
+    // eigen-analysis must not see an empty matrix).
+    let all_fixed = (0..kind.num_params()).all(|i| options.fixed_intrinsics.contains(&i));
+    let (covariance, warnings) = if all_fixed {
+        (Err(CovarianceError::NotEstimated(ik)), Vec::new())
+    } else {
+        let c = covariance(
+            &built.problem,
+            std::slice::from_ref(&ik),
+            &CovarianceOptions::default(),
+        )
+        .map(|c| c.block(&ik).cloned().unwrap_or_default());
+        let w = observability(&built.problem, &ObservabilityOptions::default())
+            .map(|o| o.warnings())
+            .unwrap_or_default();
+        (c, w)
+    };
     let (params, mut poses) = current(&built.problem, views.len())?;
     for (p, i) in poses.iter_mut().zip(&init.poses) {
         if i.is_none() {
