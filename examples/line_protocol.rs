@@ -25,6 +25,16 @@
 //! it after refinement (at σ = 0, where the seed's translation figure is 0, the target is
 //! exactness: both errors below 1e-6). Deterministic: every trial draws from a seeded
 //! SplitMix64.
+//!
+//! The `z_f` column is the median over trials of `|fx − f| / σ_fx`, σ from the bundle
+//! adjustment's covariance: about 0.674 when the estimator is efficient and its covariance
+//! honest. What the table shows (100 trials, measured 2026-12-14): with `K` unknown, one view
+//! reproduces the seed's error curve (non-planar at σ = 5 px: 2.0°, 4.6 %) but not half of it,
+//! and `z_f` ≈ 0.5–0.8 says that this is the information in one view — a single view pins the
+//! principal point only to tens of pixels (non-planar) and trades the focal length against the
+//! distance — not a weakness of the solver. With `K` known the pose errors are 8–40× below the
+//! seed's curve at every σ (the "K known" variants), so the seed's figures are likely pose
+//! errors with better-constrained intrinsics; its protocol does not say.
 
 use nalgebra::{DVector, Matrix3};
 use rigcal::geometry::SE3;

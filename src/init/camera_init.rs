@@ -8,7 +8,7 @@
 //!    each `K` taken apart, and the per-coordinate median of `fx, fy, cx, cy` over the views
 //!    (robust to one bad view). The skew of the DLT's `K` is dropped (the models have none).
 //! 2. **Distortion** starts at zero (LECalib's default); the bundle adjustment
-//!    ([`super::refine_camera`]) estimates it.
+//!    ([`super::refine_camera()`]) estimates it.
 //! 3. **Poses.** Every view's `T_cam_target` with `K` fixed ([`pose_from_lines`]); a view that
 //!    cannot be posed gets `None` and its reason in the report.
 //!

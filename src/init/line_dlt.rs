@@ -13,7 +13,7 @@
 //! parallel.
 //!
 //! **Normalisation.** Image points and model points are Hartley-normalised
-//! ([`super::dlt_support`]); the image line is fitted in the normalised image, and
+//! (see `dlt_support`); the image line is fitted in the normalised image, and
 //! `P = T⁻¹ P' U` maps the null vector back.
 //!
 //! **Decomposition.** With `P = [M | p₄]` and `det M > 0` (the overall sign of `P` is fixed

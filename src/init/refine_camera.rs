@@ -13,7 +13,7 @@
 //! `σ̂ = 1.4826 · median |rᵢ|` over all points, and every line whose RMS residual exceeds
 //! `outlier_sigmas · max(σ̂, min_outlier_scale_px)` is dropped; if any was, the problem is
 //! rebuilt from the solution and solved again. The covariance of the intrinsics
-//! ([`crate::solve::covariance`]) is taken at the final solution with the a-priori `σ`;
+//! ([`crate::solve::covariance()`]) is taken at the final solution with the a-priori `σ`;
 //! the observability check's warnings name weakly constrained intrinsics.
 
 use nalgebra::{DMatrix, DVector};
