@@ -15,6 +15,9 @@
 //!   the image centre — where the truth is — and held there in the bundle adjustment.
 //! - **planar, pp off by (12, −8) px**: the same with the true principal point off the image
 //!   centre, to show what that assumption costs when it is wrong.
+//! - **K known** (non-planar, planar): pose only, for comparison with the seed's pose errors.
+//! - **3 views** (non-planar, planar): the same protocol with three views of the target, as
+//!   rigcal calibrates (view 0's pose error is reported); outside the seed's protocol.
 //!
 //! Printed per σ: the number of failed trials and the medians of the rotation error (deg),
 //! translation error (% of the distance), focal error (% , mean of fx and fy) and
@@ -32,9 +35,11 @@
 //! reproduces the seed's error curve (non-planar at σ = 5 px: 2.0°, 4.6 %) but not half of it,
 //! and `z_f` ≈ 0.5–0.8 says that this is the information in one view — a single view pins the
 //! principal point only to tens of pixels (non-planar) and trades the focal length against the
-//! distance — not a weakness of the solver. With `K` known the pose errors are 8–40× below the
+//! distance — not a weakness of the solver. With `K` known the pose errors are 3–25× below the
 //! seed's curve at every σ (the "K known" variants), so the seed's figures are likely pose
-//! errors with better-constrained intrinsics; its protocol does not say.
+//! errors with better-constrained intrinsics; its protocol does not say. Three non-planar
+//! views reach about half the seed's curve (σ = 5 px: 1.06°, 2.3 %); three planar views with
+//! tilts of 10–45° still leave the principal point loose (tens of pixels at σ ≥ 2 px).
 
 use nalgebra::{DVector, Matrix3};
 use rigcal::geometry::SE3;
@@ -99,6 +104,8 @@ struct Variant {
     k_known: bool,
     /// Counted in the PASS/FAIL verdict.
     scored: bool,
+    /// Views of the target (same camera); errors are those of view 0's pose.
+    views: usize,
 }
 
 fn run(variant: &Variant, sigma: f64, trials: usize, seed: u64) -> Row {
@@ -106,6 +113,7 @@ fn run(variant: &Variant, sigma: f64, trials: usize, seed: u64) -> Row {
         planar,
         pp_offset,
         k_known,
+        views: num_views,
         ..
     } = *variant;
     let k = Matrix3::new(
@@ -126,8 +134,11 @@ fn run(variant: &Variant, sigma: f64, trials: usize, seed: u64) -> Row {
     let mut z_focal = Vec::new();
     let mut failures = 0;
     for _ in 0..trials {
-        let scene = random_view(&mut rng, &k, planar, LINES);
-        let views = vec![scene.observe(sigma, &mut rng)];
+        let scenes: Vec<_> = (0..num_views)
+            .map(|_| random_view(&mut rng, &k, planar, LINES))
+            .collect();
+        let scene = &scenes[0];
+        let views: Vec<_> = scenes.iter().map(|s| s.observe(sigma, &mut rng)).collect();
         let init = if k_known {
             pose_from_lines(&k, &views[0], planar).map(|t| CameraInit {
                 params: DVector::from_vec(vec![k[(0, 0)], k[(1, 1)], k[(0, 2)], k[(1, 2)]]),
@@ -155,7 +166,7 @@ fn run(variant: &Variant, sigma: f64, trials: usize, seed: u64) -> Row {
             sigma_px: sigma.max(0.1),
             fixed_intrinsics: if k_known {
                 vec![0, 1, 2, 3]
-            } else if planar {
+            } else if planar && num_views == 1 {
                 vec![2, 3]
             } else {
                 Vec::new()
@@ -166,6 +177,10 @@ fn run(variant: &Variant, sigma: f64, trials: usize, seed: u64) -> Row {
             failures += 1;
             continue;
         };
+        if init.poses.iter().any(Option::is_none) {
+            failures += 1;
+            continue;
+        }
         let Some(t1) = refined.poses[0] else {
             failures += 1;
             continue;
@@ -205,6 +220,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             pp_offset: [0.0, 0.0],
             k_known: false,
             scored: true,
+            views: 1,
         },
         Variant {
             name: "planar (1-view IAC, pp assumed = image centre = truth; BA holds cx, cy)",
@@ -212,6 +228,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             pp_offset: [0.0, 0.0],
             k_known: false,
             scored: true,
+            views: 1,
         },
         Variant {
             name: "planar, true pp off the centre by (12, -8) px (the assumption is wrong)",
@@ -219,6 +236,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             pp_offset: [12.0, -8.0],
             k_known: false,
             scored: false,
+            views: 1,
         },
         Variant {
             name: "non-planar, K known (pose only: linear + Gauss-Newton, then BA)",
@@ -226,6 +244,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             pp_offset: [0.0, 0.0],
             k_known: true,
             scored: false,
+            views: 1,
         },
         Variant {
             name: "planar, K known (pose only: homography + Gauss-Newton, then BA)",
@@ -233,6 +252,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             pp_offset: [0.0, 0.0],
             k_known: true,
             scored: false,
+            views: 1,
+        },
+        Variant {
+            name: "non-planar, 3 views (K from the per-view DLT median; BA frees fx, fy, cx, cy)",
+            planar: false,
+            pp_offset: [0.0, 0.0],
+            k_known: false,
+            scored: false,
+            views: 3,
+        },
+        Variant {
+            name: "planar, 3 views (IAC, zero skew; BA frees fx, fy, cx, cy)",
+            planar: true,
+            pp_offset: [0.0, 0.0],
+            k_known: false,
+            scored: false,
+            views: 3,
         },
     ];
     println!(
