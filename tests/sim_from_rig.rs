@@ -304,3 +304,78 @@ fn cli_simulates_a_rig_file_and_rejects_one_it_cannot() {
     assert_eq!(run.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("[simulation]"), "{stderr}");
 }
+
+#[test]
+fn frame_cameras_are_written_as_timestamped_pngs_with_their_truth() {
+    use rigcal::sim::{
+        FRAME_RATE_HZ, FrameCameraConfig, FrameCameraSim, RigCamera, SimFrameCamera,
+    };
+    let mut rec = recording();
+    let cam = RigCamera::from_kalibr(
+        "pinhole-radtan",
+        &[120.0, 119.0, 80.0, 60.0, -0.05, 0.0, 0.0, 0.0, 0.0],
+        [160, 120],
+    )
+    .expect("valid intrinsics");
+    let t_ref_cam = rec.event_cameras[0].t_ref_cam;
+    rec.frame_cameras.push(SimFrameCamera {
+        name: "gray".into(),
+        camera: cam,
+        t_ref_cam,
+        config: FrameCameraConfig {
+            seed: 11,
+            ..FrameCameraConfig::default()
+        },
+        rate_hz: FRAME_RATE_HZ,
+    });
+    let dir = tempfile::tempdir().expect("temp dir");
+    rec.write(dir.path()).expect("written");
+    let mut names: Vec<String> = std::fs::read_dir(dir.path().join("gray"))
+        .expect("a PNG folder")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "0000000000000000000.png",
+            "0000000000100000000.png",
+            "0000000000200000000.png",
+            "0000000000300000000.png"
+        ]
+    );
+    // The file is the image the frame camera renders at that time.
+    let sim = FrameCameraSim {
+        camera: &rec.frame_cameras[0].camera,
+        t_rig_cam: t_ref_cam,
+        config: rec.frame_cameras[0].config.clone(),
+        index: 0,
+    };
+    let want = sim.render(&rec.scene, &rec.rig, 0.2, 2);
+    let got =
+        rigcal::sources::image_file::read_gray_image(&dir.path().join("gray").join(&names[2]))
+            .expect("a readable PNG");
+    assert_eq!((got.width, got.height), (160, 120));
+    for y in 0..120 {
+        for x in 0..160 {
+            assert_eq!(
+                (got.at(x, y) * 255.0).round() as u8,
+                want.at(x as u32, y as u32),
+                "pixel {x}, {y}"
+            );
+        }
+    }
+    assert!(
+        want.data.iter().any(|v| *v > 100) && want.data.iter().any(|v| *v < 60),
+        "a textured view"
+    );
+    let truth = Truth::read(&dir.path().join("truth.toml")).expect("a truth file");
+    let s = truth.sensor("gray").expect("the frame camera");
+    assert_eq!(s.frame.as_ref().map(|f| f.seed), Some(11));
+    assert_eq!(s.camera.as_ref().map(|c| c.resolution), Some([160, 120]));
+    let calib = std::fs::read_to_string(dir.path().join("truth.calib.toml")).expect("readable");
+    assert!(
+        calib.contains("name = \"gray\"\nkind = \"frame\""),
+        "{calib}"
+    );
+}

@@ -272,6 +272,7 @@ pub fn recording_from_rig(rig: &RigFile) -> Result<Recording, FromRigError> {
         seed,
         event_cameras,
         lidars,
+        frame_cameras: Vec::new(),
     })
 }
 

@@ -2,7 +2,8 @@
 //! payload) on `/<camera>/events` per event camera and `sensor_msgs/msg/PointCloud2` on
 //! `/<lidar>/points` per lidar (one message per revolution, fields as in the PCD layout of
 //! [`Recording::write`]), `frame_id` = the sensor name; plus `truth.toml` and
-//! `truth.calib.toml` next to it.
+//! `truth.calib.toml` next to it. Frame cameras are written as PNG folders next to the bag
+//! (the MCAP writer has no `sensor_msgs/msg/Image` channel yet).
 //!
 //! Why a spool: the cameras are simulated in parallel, so their packets arrive in an order
 //! that depends on thread timing. Each sensor's messages are first written to its own spool
@@ -231,6 +232,8 @@ impl Recording {
         drop(readers);
         spool_dir.close().map_err(|e| io(dir, e))?;
         summary.files.push(bag_path);
+        // MCAP has no image channel yet: frame cameras are written as PNG folders beside it.
+        summary.files.extend(self.write_frames(dir)?);
         summary.lidars = self
             .lidars
             .iter()

@@ -44,7 +44,10 @@ pub use lidar::{LidarConfig, LidarPoint, LidarSim, LidarSweep};
 pub use lidar_presets::LidarPreset;
 pub use material::Material;
 pub use raycast::Hit;
-pub use recording::{Recording, RecordingError, RecordingSummary, SimEventCamera, SimLidar};
+pub use recording::{
+    FRAME_RATE_HZ, Recording, RecordingError, RecordingSummary, SimEventCamera, SimFrameCamera,
+    SimLidar,
+};
 pub use scene::{Body, Lighting, PosedScene, Scene, SceneEdge, Surface};
 pub use texture::{PaintedLine, Texture};
 pub use trajectory::{Harmonic, Motion, Segment, Trajectory, TrajectoryError};

@@ -7,6 +7,8 @@
 //! - `<lidar>/sweep_NNNNNN.pcd`: one binary PCD per revolution with `x y z intensity
 //!   reflectivity ring t` (`t` in ns from the recording start; points in the lidar frame at
 //!   their firing time);
+//! - `<frame camera>/<t_ns>.png`: 8-bit grayscale images at the camera's rate (default
+//!   10 Hz from t = 0), `t_ns` zero-padded to 19 digits so names sort by time;
 //! - `truth.toml`: the [`Truth`] (every parameter the simulation used);
 //! - `truth.calib.toml`: the truth as a calibrated rig file (`report::CalibFile`,
 //!   `provenance.truth = true`), for `rigcal diff result.calib.toml truth.calib.toml`.
@@ -24,6 +26,8 @@ use super::camera_model::RigCamera;
 use super::event_camera::{
     EventCameraConfig, EventCameraSim, EventSensorPreset, EventStats, LaserSpot,
 };
+use super::event_noise::to_ns;
+use super::frame_camera::{FrameCameraConfig, FrameCameraSim};
 use super::lidar::{LidarConfig, LidarSim, LidarSweep};
 use super::lidar_presets::LidarPreset;
 use super::scene::Scene;
@@ -47,6 +51,38 @@ pub struct SimEventCamera {
     pub t_ref_cam: Isometry3<f64>,
     /// Sensor settings.
     pub config: EventCameraConfig,
+}
+
+/// A frame camera of the simulated rig: grayscale images at `rate_hz` from `t = 0`.
+#[derive(Clone, Debug)]
+pub struct SimFrameCamera {
+    /// Sensor name (directory of its PNGs).
+    pub name: String,
+    /// Projection model and resolution.
+    pub camera: RigCamera,
+    /// `T_ref_cam`.
+    pub t_ref_cam: Isometry3<f64>,
+    /// Image settings.
+    pub config: FrameCameraConfig,
+    /// Frame rate, Hz (default [`FRAME_RATE_HZ`]).
+    pub rate_hz: f64,
+}
+
+/// Default frame rate of simulated frame cameras, Hz.
+pub const FRAME_RATE_HZ: f64 = 10.0;
+
+impl SimFrameCamera {
+    /// The frame times in seconds: `k / rate_hz` for every `k ≥ 0` before `duration_s`.
+    pub fn frame_times(&self, duration_s: f64) -> Vec<f64> {
+        if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
+            return Vec::new();
+        }
+        let n = (duration_s * self.rate_hz).ceil().max(0.0) as u64;
+        (0..n)
+            .map(|k| k as f64 / self.rate_hz)
+            .filter(|t| *t < duration_s)
+            .collect()
+    }
 }
 
 /// A lidar of the simulated rig.
@@ -82,6 +118,8 @@ pub struct Recording {
     pub event_cameras: Vec<SimEventCamera>,
     /// Lidars.
     pub lidars: Vec<SimLidar>,
+    /// Frame cameras.
+    pub frame_cameras: Vec<SimFrameCamera>,
 }
 
 /// Why a recording could not be written.
@@ -220,6 +258,7 @@ impl Recording {
             seed,
             event_cameras: vec![left, right],
             lidars: vec![lidar],
+            frame_cameras: Vec::new(),
         }
     }
 
@@ -238,6 +277,7 @@ impl Recording {
                 }),
                 event: Some(c.config.clone()),
                 lidar: None,
+                frame: None,
             });
         }
         for l in &self.lidars {
@@ -248,6 +288,22 @@ impl Recording {
                 camera: None,
                 event: None,
                 lidar: Some(l.config.clone()),
+                frame: None,
+            });
+        }
+        for c in &self.frame_cameras {
+            sensors.push(SensorTruth {
+                name: c.name.clone(),
+                kind: SensorKind::FrameCamera,
+                t_ref_sensor: c.t_ref_cam,
+                camera: Some(CameraTruth {
+                    model: c.camera.model.kalibr_name().to_string(),
+                    resolution: c.camera.resolution,
+                    intrinsics: c.camera.model.params().iter().copied().collect(),
+                }),
+                event: None,
+                lidar: None,
+                frame: Some(c.config.clone()),
             });
         }
         Truth {
@@ -404,6 +460,7 @@ impl Recording {
             l.2 = c.1;
         }
         summary.files.extend(files);
+        summary.files.extend(self.write_frames(dir)?);
         summary.event_cameras = self
             .event_cameras
             .iter()
@@ -412,6 +469,35 @@ impl Recording {
             .collect();
         self.write_truth(dir, &mut summary.files)?;
         Ok(summary)
+    }
+
+    /// Renders every frame camera's images into `dir/<camera>/<t_ns>.png` (`t_ns` zero-padded
+    /// to 19 digits, so names sort by time) and returns their paths.
+    pub(crate) fn write_frames(&self, dir: &Path) -> Result<Vec<PathBuf>, RecordingError> {
+        let mut files = Vec::new();
+        for (i, c) in self.frame_cameras.iter().enumerate() {
+            let sub = dir.join(&c.name);
+            std::fs::create_dir_all(&sub).map_err(|source| RecordingError::Io {
+                path: sub.clone(),
+                source,
+            })?;
+            let sim = FrameCameraSim {
+                camera: &c.camera,
+                t_rig_cam: c.t_ref_cam,
+                config: c.config.clone(),
+                index: i as u64,
+            };
+            for (k, t) in c.frame_times(self.duration_s).into_iter().enumerate() {
+                let img = sim.render(&self.scene, &self.rig, t, k as u64);
+                let path = sub.join(format!("{:019}.png", to_ns(t)));
+                img.write_png(&path).map_err(|source| RecordingError::Io {
+                    path: path.clone(),
+                    source,
+                })?;
+                files.push(path);
+            }
+        }
+        Ok(files)
     }
 
     /// Writes `truth.toml` and `truth.calib.toml` into `dir` and appends their paths.

@@ -20,6 +20,7 @@ use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
 use super::event_camera::EventCameraConfig;
+use super::frame_camera::FrameCameraConfig;
 use super::lidar::LidarConfig;
 use super::trajectory::Trajectory;
 use crate::geometry::SE3;
@@ -76,6 +77,9 @@ pub struct SensorTruth {
     /// Lidar settings (lidars only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lidar: Option<LidarConfig>,
+    /// Image settings (frame cameras only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame: Option<FrameCameraConfig>,
 }
 
 /// Everything a simulated recording was made with.
@@ -298,6 +302,7 @@ mod tests {
                     }),
                     event: Some(EventCameraConfig::default()),
                     lidar: None,
+                    frame: None,
                 },
                 SensorTruth {
                     name: "os1".into(),
@@ -313,6 +318,7 @@ mod tests {
                     camera: None,
                     event: None,
                     lidar: Some(LidarConfig::new(LidarPreset::ouster_os1_64())),
+                    frame: None,
                 },
             ],
             rig_trajectory: Trajectory::calibration_sweep(base, 1.0, 8.0, 0.4, 0.5),
