@@ -142,7 +142,7 @@ pub fn cache_key_input(rig: &RigFile, rec: &Recording) -> Result<String, CacheEr
 /// The SHA-256 (lower-case hex) of the simulation inputs of `rig`.
 pub fn cache_key(rig: &RigFile) -> Result<String, CacheError> {
     let rec = recording_from_rig(rig).map_err(|source| CacheError::Rig {
-        rig: PathBuf::new(),
+        rig: PathBuf::from(rig.name.as_str()),
         source,
     })?;
     Ok(hex_sha256(&cache_key_input(rig, &rec)?))
