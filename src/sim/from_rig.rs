@@ -782,6 +782,52 @@ mod tests {
     }
 
     #[test]
+    fn the_target_is_in_view_of_every_sensor_at_rest() {
+        for text in [DEMO, DAVIS] {
+            let rec = recording_from_rig(&load(text).rig).expect("simulates");
+            let centre = rec.scene.target_motion.pose(0.0) * Point3::origin();
+            for c in &rec.event_cameras {
+                let p = (rec.rig.pose(0.0) * c.t_ref_cam).inverse() * centre;
+                let px = c.camera.project(&p.coords).expect("in front of the camera");
+                let [w, h] = c.camera.resolution();
+                assert!(
+                    px.x > 0.1 * w as f64
+                        && px.x < 0.9 * w as f64
+                        && px.y > 0.1 * h as f64
+                        && px.y < 0.9 * h as f64,
+                    "{}: target centre at {px:?}",
+                    c.name
+                );
+            }
+        }
+        // The lidar's first revolution hits the box's faces.
+        let rec = recording_from_rig(&load(DEMO).rig).expect("simulates");
+        let target: Vec<u32> = rec
+            .scene
+            .surfaces()
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.body == Body::Target)
+            .map(|(i, _)| i as u32)
+            .collect();
+        let lidar = crate::sim::LidarSim {
+            config: rec.lidars[0].config.clone(),
+            t_rig_lidar: rec.lidars[0].t_ref_lidar,
+        };
+        let sweep = lidar.sweep(&rec.scene, &rec.rig, 0);
+        let on_box = sweep
+            .points
+            .iter()
+            .filter(|p| target.contains(&p.surface))
+            .count();
+        assert!(
+            on_box > 150,
+            "{on_box} of {} points on the box",
+            sweep.points.len()
+        );
+    }
+
+    #[test]
     fn floor_is_below_a_lidar_reference_and_the_target_stands_on_a_column() {
         let rec = recording_from_rig(&load(DEMO).rig).expect("the demo rig simulates");
         let posed = rec.scene.at(0.0);
