@@ -116,10 +116,12 @@ pub struct MatchOptions {
     pub min_lines: usize,
     /// Rotation samples (detection triples) drawn. [400]
     pub max_rotation_samples: usize,
-    /// Rotation hypotheses kept for the translation stage. [18: three box orientations with
-    /// their six relabellings each]
+    /// Direction frames (rotations up to relabelling the model's direction groups) kept for
+    /// the translation stage; each is tried with every labelling (six for a box, two for a
+    /// board). [40: with a few true lines among spurious ones, wrong rotations often explain as
+    /// many directions as the true one; only the translation stage tells them apart]
     pub rotations_kept: usize,
-    /// Detection triples drawn per kept rotation in the translation stage. [20]
+    /// Detection triples drawn per labelling in the translation stage. [8]
     pub max_translation_samples: usize,
     /// RANSAC hypotheses refined by Gauss–Newton. [4]
     pub refine_candidates: usize,
@@ -139,9 +141,9 @@ impl Default for MatchOptions {
             min_length_px: 15.0,
             min_lines: 5,
             max_rotation_samples: 400,
-            rotations_kept: 18,
-            max_translation_samples: 20,
-            refine_candidates: 4,
+            rotations_kept: 40,
+            max_translation_samples: 12,
+            refine_candidates: 8,
             prior_search_px: 30.0,
             seed: 0x5EED,
         }
@@ -332,15 +334,58 @@ impl View<'_> {
                 best = Some((j, d));
             }
             if let Some((j, d)) = best {
-                score += o.len * (1.0 - (d / tol).powi(2));
+                score += 1.0 - (d / tol).powi(2);
                 pairs.push((i, j, d));
             }
         }
         (score, pairs)
     }
 
-    /// Rotation consensus: each detection's best group under `r` (or `None`) and the
-    /// length-weighted score.
+    /// The MSAC score of `(R, t)` (`rp` the model endpoints rotated by `R`) over the labelled
+    /// detections, each compared with its own group's lines only; `None` when the target is not
+    /// wholly in front of the camera. `segments` is scratch space.
+    fn score_labelled(
+        &self,
+        rp: &[[Vector3<f64>; 2]],
+        t: &Vector3<f64>,
+        labels: &[Option<usize>],
+        opts: &MatchOptions,
+        segments: &mut Vec<Option<ImageSegment>>,
+    ) -> Option<f64> {
+        segments.clear();
+        for [a, b] in rp {
+            let (pa, pb) = (a + t, b + t);
+            if pa.z <= 0.05 || pb.z <= 0.05 {
+                return None;
+            }
+            let p = self.project(&pa)?;
+            let q = self.project(&pb)?;
+            let l = Vector3::new(p.x, p.y, 1.0).cross(&Vector3::new(q.x, q.y, 1.0));
+            let s = l.xy().norm();
+            segments.push((s > 1e-9).then(|| ImageSegment { p, q, line: l / s }));
+        }
+        let tol = opts.ransac_px;
+        let mut score = 0.0;
+        for (o, label) in self.obs.iter().zip(labels) {
+            let Some(g) = label else { continue };
+            let mut best = tol;
+            for &j in &self.model.direction_groups[*g].lines {
+                let Some(seg) = &segments[j] else { continue };
+                let d = distance(seg, &o.a).max(distance(seg, &o.b));
+                if d < best && overlaps(seg, o, opts.overlap_margin_px) {
+                    best = d;
+                }
+            }
+            if best < tol {
+                score += 1.0 - (best / tol).powi(2);
+            }
+        }
+        Some(score)
+    }
+
+    /// Rotation consensus: each detection's best group under `r` (or `None`) and the MSAC
+    /// score `Σ (1 − sin²/tol²)` (one per detection: long spurious segments must not outweigh
+    /// short true ones).
     fn rotation_consensus(&self, r: &Matrix3<f64>, tol_sin: f64) -> (f64, Vec<Option<usize>>) {
         let vps: Vec<Vector3<f64>> = self
             .model
@@ -366,7 +411,7 @@ impl View<'_> {
                     }
                 }
                 best.map(|(g, sin)| {
-                    score += o.len * (1.0 - (sin / tol_sin).powi(2));
+                    score += 1.0 - (sin / tol_sin).powi(2);
                     g
                 })
             })
@@ -404,9 +449,28 @@ impl View<'_> {
         r
     }
 
-    /// Gauss–Newton (Huber at `tol`) of `pose` on the endpoint distances of `pairs`.
+    /// Levenberg–Marquardt (Huber at `tol`) of `pose` on the endpoint distances of `pairs`:
+    /// a step is kept only when it lowers the robust cost, so a poor start cannot diverge.
     fn refine_pose(&self, pose: &SE3, pairs: &[(usize, usize, f64)], tol: f64) -> SE3 {
+        let huber = |r: f64| {
+            if r.abs() <= tol {
+                0.5 * r * r
+            } else {
+                tol * (r.abs() - 0.5 * tol)
+            }
+        };
+        let cost = |pose: &SE3| -> f64 {
+            pairs
+                .iter()
+                .map(|&(i, j, _)| {
+                    self.pair_residuals(pose, i, j)
+                        .map_or(0.5 * tol * tol * 4.0, |r| huber(r.x) + huber(r.y))
+                })
+                .sum()
+        };
         let mut pose = *pose;
+        let mut current = cost(&pose);
+        let mut lambda = 1e-4;
         for _ in 0..REFINE_ITERATIONS {
             let mut h = Matrix6::zeros();
             let mut g = Vector6::zeros();
@@ -442,18 +506,33 @@ impl View<'_> {
                     g += row * r0[k] * w;
                 }
             }
-            let damping = 1e-9 * h.trace().max(1e-12);
-            let Some(step) = (h + Matrix6::identity() * damping)
-                .cholesky()
-                .map(|c| c.solve(&(-g)))
-            else {
-                break;
-            };
-            if !step.iter().all(|v| v.is_finite()) {
-                break;
+            let mut improved = false;
+            for _ in 0..8 {
+                let mut damped = h;
+                for d in 0..6 {
+                    damped[(d, d)] += lambda * h[(d, d)].max(1e-12);
+                }
+                let Some(step) = damped.cholesky().map(|c| c.solve(&(-g))) else {
+                    lambda *= 10.0;
+                    continue;
+                };
+                if !step.iter().all(|v| v.is_finite()) {
+                    lambda *= 10.0;
+                    continue;
+                }
+                let next = pose * SE3::exp(&step);
+                let next_cost = cost(&next);
+                if next_cost < current {
+                    let converged = current - next_cost <= 1e-12 * current.max(1e-300);
+                    pose = next;
+                    current = next_cost;
+                    lambda = (lambda / 3.0).max(1e-9);
+                    improved = !converged;
+                    break;
+                }
+                lambda *= 10.0;
             }
-            pose = pose * SE3::exp(&step);
-            if step.norm() < 1e-10 {
+            if !improved {
                 break;
             }
         }
@@ -661,8 +740,8 @@ fn match_from_scratch(view: &View, opts: &MatchOptions) -> Result<Candidate, Mat
     let tol_sin = opts.direction_tolerance_deg.to_radians().sin();
     let n = usable;
 
-    // 1. Rotations.
-    let mut rotations: Vec<(f64, Matrix3<f64>, Vec<Option<usize>>)> = Vec::new();
+    // 1. Rotations, grouped into direction frames.
+    let mut frames: Vec<Frame> = Vec::new();
     for _ in 0..opts.max_rotation_samples {
         let i = rng.below(n);
         let j = rng.below(n);
@@ -705,8 +784,8 @@ fn match_from_scratch(view: &View, opts: &MatchOptions) -> Result<Candidate, Mat
                             continue;
                         };
                         let (score, labels) = view.rotation_consensus(&r, tol_sin);
-                        let worst_kept = if rotations.len() >= opts.rotations_kept {
-                            rotations.last().map_or(0.0, |x| x.0)
+                        let worst_kept = if frames.len() >= opts.rotations_kept {
+                            frames.last().map_or(0.0, |f| f.score)
                         } else {
                             0.0
                         };
@@ -715,12 +794,7 @@ fn match_from_scratch(view: &View, opts: &MatchOptions) -> Result<Candidate, Mat
                         }
                         let r = view.refine_rotation(&r, &labels);
                         let (score, labels) = view.rotation_consensus(&r, tol_sin);
-                        insert_rotation(
-                            view,
-                            &mut rotations,
-                            (score, r, labels),
-                            opts.rotations_kept,
-                        );
+                        insert_rotation(view, &mut frames, score, r, labels, opts.rotations_kept);
                     }
                 }
             }
@@ -730,15 +804,22 @@ fn match_from_scratch(view: &View, opts: &MatchOptions) -> Result<Candidate, Mat
     // 2. Translations.
     let mut candidates: Vec<Candidate> = Vec::new();
     let mut hypotheses = 0usize;
-    for (_, r, labels) in &rotations {
+    let mut segments: Vec<Option<ImageSegment>> = Vec::with_capacity(view.model.lines.len());
+    for (r, labels) in frames.iter().flat_map(|f| f.labellings.iter()) {
         let labelled: Vec<usize> = (0..n).filter(|&i| labels[i].is_some()).collect();
         if labelled.len() < 3 {
             continue;
         }
-        let rp: Vec<Vector3<f64>> = view.model.lines.iter().map(|[a, _]| r * a).collect();
-        let pose_r = SO3::from_matrix(r);
-        let Some(rot) = pose_r else { continue };
-        let mut best: Option<Candidate> = None;
+        let rp: Vec<[Vector3<f64>; 2]> = view
+            .model
+            .lines
+            .iter()
+            .map(|[a, b]| [r * a, r * b])
+            .collect();
+        let Some(rot) = SO3::from_matrix(r) else {
+            continue;
+        };
+        let mut best: Option<(f64, Vector3<f64>)> = None;
         let mut drawn = 0;
         let mut attempts = 0;
         while drawn < opts.max_translation_samples && attempts < 4 * opts.max_translation_samples {
@@ -777,38 +858,29 @@ fn match_from_scratch(view: &View, opts: &MatchOptions) -> Result<Candidate, Mat
                             continue;
                         }
                         let b = -Vector3::new(
-                            view.obs[pick[0]].n.dot(&rp[j0]),
-                            view.obs[pick[1]].n.dot(&rp[j1]),
-                            view.obs[pick[2]].n.dot(&rp[j2]),
+                            view.obs[pick[0]].n.dot(&rp[j0][0]),
+                            view.obs[pick[1]].n.dot(&rp[j1][0]),
+                            view.obs[pick[2]].n.dot(&rp[j2][0]),
                         );
                         let t = a_inv * b;
-                        // The whole target in front of the camera.
-                        let min_z = view
-                            .model
-                            .lines
-                            .iter()
-                            .flatten()
-                            .map(|p| (r * p + t).z)
-                            .fold(f64::INFINITY, f64::min);
-                        if !(min_z > 0.05) {
-                            continue;
-                        }
                         hypotheses += 1;
-                        let pose = SE3::from_parts(rot, t);
-                        let (score, pairs) = view.associate(
-                            &view.project_model(&pose),
-                            opts.ransac_px,
-                            opts.overlap_margin_px,
-                        );
-                        if best.as_ref().is_none_or(|c| score > c.score) {
-                            best = Some(Candidate { pose, score, pairs });
+                        let Some(score) = view.score_labelled(&rp, &t, labels, opts, &mut segments)
+                        else {
+                            continue;
+                        };
+                        if best.is_none_or(|(s, _)| score > s) {
+                            best = Some((score, t));
                         }
                     }
                 }
             }
         }
-        if let Some(c) = best {
-            candidates.push(c);
+        if let Some((score, t)) = best {
+            candidates.push(Candidate {
+                pose: SE3::from_parts(rot, t),
+                score,
+                pairs: Vec::new(),
+            });
         }
     }
 
@@ -834,26 +906,54 @@ fn match_from_scratch(view: &View, opts: &MatchOptions) -> Result<Candidate, Mat
     }
 }
 
-/// Insert a rotation hypothesis, keeping the list sorted by score (stable), free of
-/// symmetric duplicates, and at most `cap` long.
+/// Rotation hypotheses that point at the same vanishing points (one direction frame), each
+/// relabelling of the model groups onto them kept once up to the model's symmetries.
+struct Frame {
+    /// The best consensus of its labellings.
+    score: f64,
+    /// `(R, labels)` per distinct labelling.
+    labellings: Vec<(Matrix3<f64>, Vec<Option<usize>>)>,
+}
+
+/// Insert a rotation hypothesis into its frame (or a new frame), keeping the frames sorted by
+/// score (stable) and at most `cap` of them.
 fn insert_rotation(
     view: &View,
-    list: &mut Vec<(f64, Matrix3<f64>, Vec<Option<usize>>)>,
-    item: (f64, Matrix3<f64>, Vec<Option<usize>>),
+    frames: &mut Vec<Frame>,
+    score: f64,
+    r: Matrix3<f64>,
+    labels: Vec<Option<usize>>,
     cap: usize,
 ) {
-    if let Some(pos) = list
+    let cos_tol = 2f64.to_radians().cos();
+    let directions = &view.model.direction_groups;
+    let same_frame = |r1: &Matrix3<f64>| {
+        directions.iter().all(|g| {
+            let d = r1 * g.direction;
+            directions
+                .iter()
+                .any(|h| (r * h.direction).dot(&d).abs() >= cos_tol)
+        })
+    };
+    let mut frame = match frames.iter().position(|f| same_frame(&f.labellings[0].0)) {
+        Some(pos) => frames.remove(pos),
+        None => Frame {
+            score,
+            labellings: Vec::new(),
+        },
+    };
+    frame.score = frame.score.max(score);
+    match frame
+        .labellings
         .iter()
-        .position(|(_, r, _)| view.same_up_to_symmetry(r, &item.1))
+        .position(|(r1, _)| view.same_up_to_symmetry(r1, &r))
     {
-        if list[pos].0 >= item.0 {
-            return;
-        }
-        list.remove(pos);
+        Some(_) => {}
+        None => frame.labellings.push((r, labels)),
     }
-    let at = list.partition_point(|x| x.0 >= item.0);
-    list.insert(at, item);
-    list.truncate(cap);
+    let at = frames.partition_point(|f| f.score >= frame.score);
+    frames.insert(at, frame);
+    frames.truncate(cap);
 }
 
 /// Options of [`match_windows`] beyond the per-view ones (defaults in brackets).
@@ -1005,7 +1105,7 @@ mod tests {
     use crate::config::TargetShape;
     use crate::rng::SplitMix64;
     use crate::testing::line_matching::{
-        Accuracy, ViewSpec, assignment_accuracy, k_with_focal, synthetic_view, true_k,
+        Accuracy, FOCAL_PX, ViewSpec, assignment_accuracy, k_with_focal, synthetic_view, true_k,
     };
 
     fn box_model() -> TargetModel {
@@ -1053,15 +1153,267 @@ mod tests {
         (matched, correct, pairs, worst_rot, worst_trans, attempted)
     }
 
+    fn rate(correct: usize, pairs: usize) -> f64 {
+        correct as f64 / pairs.max(1) as f64
+    }
+
     #[test]
     fn box_with_thirty_percent_spurious_lines_is_matched_correctly() {
         let model = box_model();
         let spec = ViewSpec::default();
-        let (matched, correct, pairs, rot, trans, attempted) = run(&model, &spec, &true_k(), 10, 1);
-        assert!(attempted >= 8, "{attempted}");
+        let (matched, correct, pairs, rot, trans, attempted) = run(&model, &spec, &true_k(), 12, 1);
+        assert!(attempted >= 10, "{attempted}");
         assert_eq!(matched, attempted);
-        assert!(correct as f64 >= 0.95 * pairs as f64, "{correct}/{pairs}");
+        assert!(rate(correct, pairs) >= 0.95, "{correct}/{pairs}");
         assert!(rot < 1.0, "rotation error {rot}°");
         assert!(trans < 0.02, "translation error {trans}");
+    }
+
+    #[test]
+    fn box_with_half_spurious_and_three_occluded_edges_is_matched_correctly() {
+        let model = box_model();
+        let spec = ViewSpec {
+            spurious_fraction: 0.5,
+            occluded_lines: 3,
+            ..ViewSpec::default()
+        };
+        let (matched, correct, pairs, rot, trans, attempted) = run(&model, &spec, &true_k(), 12, 2);
+        assert!(attempted >= 6, "{attempted}");
+        assert!(
+            matched as f64 >= 0.9 * attempted as f64,
+            "{matched}/{attempted}"
+        );
+        assert!(rate(correct, pairs) >= 0.95, "{correct}/{pairs}");
+        assert!(rot < 1.5, "rotation error {rot}°");
+        assert!(trans < 0.03, "translation error {trans}");
+    }
+
+    #[test]
+    fn focal_guess_three_percent_off_still_matches() {
+        let model = box_model();
+        let guess = k_with_focal(FOCAL_PX * 1.03);
+        let (matched, correct, pairs, rot, trans, attempted) =
+            run(&model, &ViewSpec::default(), &guess, 12, 3);
+        assert_eq!(matched, attempted);
+        assert!(rate(correct, pairs) >= 0.95, "{correct}/{pairs}");
+        // the pose absorbs the focal error mostly as depth: ~3 % translation
+        assert!(rot < 2.0, "rotation error {rot}°");
+        assert!(trans < 0.06, "translation error {trans}");
+    }
+
+    #[test]
+    fn checkerboard_grid_is_matched_correctly() {
+        let model = TargetModel::from_shape(&TargetShape::Checkerboard {
+            inner_corners: [7, 5],
+            square_m: 0.08,
+        });
+        let spec = ViewSpec {
+            distance_m: [1.0, 2.5],
+            ..ViewSpec::default()
+        };
+        let (matched, correct, pairs, rot, trans, attempted) = run(&model, &spec, &true_k(), 8, 4);
+        assert!(attempted >= 6, "{attempted}");
+        assert!(
+            matched as f64 >= 0.85 * attempted as f64,
+            "{matched}/{attempted}"
+        );
+        assert!(rate(correct, pairs) >= 0.95, "{correct}/{pairs}");
+        assert!(rot < 1.5, "rotation error {rot}°");
+        assert!(trans < 0.03, "translation error {trans}");
+    }
+
+    #[test]
+    fn too_few_lines_is_an_error_with_found_and_needed() {
+        let model = box_model();
+        let obs: Vec<ObservedLine> = (0..3)
+            .map(|i| ObservedLine {
+                id: i,
+                a: Vector2::new(100.0 + 50.0 * i as f64, 100.0),
+                b: Vector2::new(120.0 + 50.0 * i as f64, 400.0),
+                support: 10,
+                track: None,
+            })
+            .chain(std::iter::once(ObservedLine {
+                id: 3,
+                a: Vector2::new(10.0, 10.0),
+                b: Vector2::new(14.0, 12.0), // 4.5 px: too short to count
+                support: 3,
+                track: None,
+            }))
+            .collect();
+        let err = match_view(&obs, &model, &true_k(), None, &MatchOptions::default())
+            .expect_err("three lines cannot fix a pose robustly");
+        assert_eq!(
+            err,
+            MatchError::TooFewLines {
+                found: 3,
+                needed: 5,
+                min_length_px: 15.0
+            }
+        );
+        let text = err.to_string();
+        assert!(
+            text.contains("found 3") && text.contains("need 5"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn only_spurious_lines_give_no_match() {
+        let model = box_model();
+        let mut rng = SplitMix64(9);
+        let obs: Vec<ObservedLine> = (0..15)
+            .map(|id| {
+                let a = Vector2::new(rng.uniform(0.0, 1279.0), rng.uniform(0.0, 719.0));
+                let ang = rng.uniform(0.0, std::f64::consts::PI);
+                let b = a + Vector2::new(ang.cos(), ang.sin()) * rng.uniform(40.0, 300.0);
+                ObservedLine {
+                    id,
+                    a,
+                    b,
+                    support: 10,
+                    track: None,
+                }
+            })
+            .collect();
+        let r = match_view(&obs, &model, &true_k(), None, &MatchOptions::default());
+        assert!(
+            matches!(r, Err(MatchError::NoConsistentPose { .. })),
+            "random segments matched: {r:?}"
+        );
+    }
+
+    #[test]
+    fn prior_pose_is_refined_locally_and_result_is_deterministic() {
+        let model = box_model();
+        let mut rng = SplitMix64(5);
+        let view =
+            std::iter::repeat_with(|| synthetic_view(&model, &ViewSpec::default(), &mut rng))
+                .find(|v| v.truth.iter().flatten().count() >= 7)
+                .expect("some view shows 7 edges");
+        // a prior 2° and 3 cm off
+        let prior =
+            view.t_cam_target * SE3::exp(&Vector6::new(0.03, -0.02, 0.01, 0.02, -0.03, 0.01));
+        let opts = MatchOptions::default();
+        let m = match_view(&view.observed, &model, &true_k(), Some(&prior), &opts)
+            .expect("local match");
+        let acc = assignment_accuracy(&model, &view, &m, &true_k());
+        assert_eq!(acc.correct_pairs, acc.pairs);
+        assert!(acc.pairs >= acc.true_lines - 1, "{acc:?}");
+        assert!(
+            acc.rotation_deg < 0.5 && acc.translation_rel < 0.01,
+            "{acc:?}"
+        );
+        assert!(m.rms_px < 1.5, "{}", m.rms_px);
+        assert_eq!(
+            m.pairs.len() + m.unmatched.len(),
+            view.observed.len(),
+            "every detection is paired or unmatched"
+        );
+        let again = match_view(&view.observed, &model, &true_k(), Some(&prior), &opts)
+            .expect("local match");
+        assert_eq!(m, again);
+        let scratch_a = match_view(&view.observed, &model, &true_k(), None, &opts);
+        let scratch_b = match_view(&view.observed, &model, &true_k(), None, &opts);
+        assert_eq!(scratch_a, scratch_b);
+    }
+
+    /// A target moving slowly in front of the camera: its lines keep one track id per model
+    /// line across windows; spurious lines get fresh ids.
+    fn sequence(
+        model: &TargetModel,
+        windows: usize,
+        rng: &mut SplitMix64,
+    ) -> (Vec<Vec<ObservedLine>>, Vec<SE3>) {
+        let start = crate::testing::line_matching::random_pose(rng, [1.5, 2.0]);
+        let step = Vector6::new(0.004, 0.002, -0.003, 0.01, 0.006, -0.008);
+        let k = true_k();
+        let mut out = Vec::new();
+        let mut poses = Vec::new();
+        let mut next_spurious = 1000u64;
+        for w in 0..windows {
+            let pose = start * SE3::exp(&(step * w as f64));
+            let eye = pose.inverse_act(&Vector3::zeros());
+            let mut obs = Vec::new();
+            for (j, [a, b]) in model.lines.iter().enumerate() {
+                // front edges only: some face through the edge faces the eye
+                let mid = (a + b) * 0.5;
+                let front = (0..3).any(|ax| {
+                    let ext = [0.3, 0.2, 0.15][ax];
+                    (mid[ax].abs() - ext).abs() < 1e-9
+                        && (eye[ax] - mid[ax]) * mid[ax].signum() > 0.0
+                });
+                if !front {
+                    continue;
+                }
+                let (pa, pb) = (pose.act(a), pose.act(b));
+                let (ha, hb) = (k * pa, k * pb);
+                let noise = |rng: &mut SplitMix64| Vector2::new(rng.normal(), rng.normal()) * 0.5;
+                obs.push(ObservedLine {
+                    id: obs.len(),
+                    a: Vector2::new(ha.x / ha.z, ha.y / ha.z) + noise(rng),
+                    b: Vector2::new(hb.x / hb.z, hb.y / hb.z) + noise(rng),
+                    support: 50,
+                    track: Some(j as u64),
+                });
+            }
+            for _ in 0..4 {
+                let a = Vector2::new(rng.uniform(0.0, 1279.0), rng.uniform(0.0, 719.0));
+                let ang = rng.uniform(0.0, std::f64::consts::PI);
+                let b = a + Vector2::new(ang.cos(), ang.sin()) * rng.uniform(40.0, 300.0);
+                obs.push(ObservedLine {
+                    id: obs.len(),
+                    a,
+                    b,
+                    support: 10,
+                    track: Some(next_spurious),
+                });
+                next_spurious += 1;
+            }
+            out.push(obs);
+            poses.push(pose);
+        }
+        (out, poses)
+    }
+
+    #[test]
+    fn sequence_propagates_poses_and_keeps_track_identities() {
+        let model = box_model();
+        let mut rng = SplitMix64(11);
+        let (windows, poses) = sequence(&model, 8, &mut rng);
+        let opts = SequenceOptions::default();
+        let matches = match_windows(&windows, &model, &true_k(), &opts);
+        assert_eq!(matches.len(), 8);
+        let mut identity: BTreeMap<u64, usize> = BTreeMap::new();
+        for (w, m) in matches.iter().enumerate() {
+            let m = m.as_ref().unwrap_or_else(|| panic!("window {w} unmatched"));
+            let err = poses[w]
+                .rotation()
+                .inverse()
+                .compose(m.t_cam_target.rotation());
+            let truth_sym = model.symmetries.iter().any(|s| {
+                let sr = SO3::from_matrix(&s.rotation).expect("a rotation");
+                err.compose(&sr).angle().to_degrees() < 1.0
+                    || sr.compose(&err).angle().to_degrees() < 1.0
+            });
+            assert!(
+                truth_sym,
+                "window {w}: pose off by {:.2}°",
+                err.angle().to_degrees()
+            );
+            for &(id, j) in &m.pairs {
+                let track = windows[w][id]
+                    .track
+                    .expect("all synthetic lines are tracked");
+                assert!(track < 1000, "window {w}: spurious line {id} matched");
+                // one model line per track over the whole sequence
+                assert_eq!(
+                    *identity.entry(track).or_insert(j),
+                    j,
+                    "track {track} relabelled"
+                );
+            }
+        }
+        assert_eq!(matches, match_windows(&windows, &model, &true_k(), &opts));
     }
 }

@@ -12,6 +12,9 @@ pub mod target_model;
 pub use lidar_camera_sdp::{
     Certificate, CertificateStatus, SdpInitError, SdpPose, local_pose_search, solve_pose_sdp,
 };
+pub use line_matching::{
+    MatchError, MatchOptions, ObservedLine, SequenceOptions, TargetMatch, match_view, match_windows,
+};
 pub use pose_terms::PoseTerms;
 
 pub mod camera_init;
@@ -32,6 +35,8 @@ pub use line_homography::{homography_from_lines, pose_from_homography};
 pub use line_init_error::LineInitError;
 pub use pose_from_lines::{pose_from_lines, refine_pose};
 pub use refine_camera::{CameraRefinement, RefineOptions, refine_camera};
+
+pub use target_model::{DirectionGroup, ModelSymmetry, TargetModel};
 
 #[cfg(test)]
 mod line_init_tests;

@@ -128,7 +128,7 @@ impl TargetModel {
             }
         }
         // Stable sort: ties keep first-appearance order.
-        groups.sort_by(|x, y| y.lines.len().cmp(&x.lines.len()));
+        groups.sort_by_key(|g| std::cmp::Reverse(g.lines.len()));
         let symmetries = symmetries(&lines);
         TargetModel {
             lines,
