@@ -241,13 +241,30 @@ pub fn calibrate(
             .map(|(k, _)| *k);
         let cand: Option<Vec<i64>> =
             lidar_key.map(|k| lidar_views[&k].iter().map(|v| v.t_ns).collect());
-        let picks = pick_instants(
+        let mut picks = pick_instants(
             span_ns(c.span_s),
             cand.as_deref(),
             options.max_views,
             window_ns,
             window_ns / 2,
         );
+        // camera-only instants evenly over the capture fill up to `max_views`: the cameras
+        // need views of the whole sweep, the lidar only sees the target now and then
+        if picks.len() < options.max_views {
+            let even = pick_instants(
+                span_ns(c.span_s),
+                None,
+                options.max_views - picks.len(),
+                window_ns,
+                window_ns / 2,
+            );
+            for e in even {
+                if picks.iter().all(|p| (p.0 - e.0).abs() >= window_ns) {
+                    picks.push(e);
+                }
+            }
+            picks.sort_by_key(|p| p.0);
+        }
         for (t, lv) in picks {
             let view = instants.len() as u32;
             if let (Some((li, cc)), Some(i)) = (lidar_key, lv) {

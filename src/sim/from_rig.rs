@@ -13,8 +13,9 @@
 //! - **Target frame**: `T_world_target = (target_xyz_m, R(target_rpy_deg))` with
 //!   `R = Rz(yaw)·Ry(pitch)·Rx(roll)`. A box target's frame is its centre with axes along
 //!   `size_m`'s x, y, z (the frame of `lidar::target_faces::TargetShape::Box`, whose
-//!   `edges()` are the 12 model lines); its six faces are uniform with clearly different
-//!   albedos and lidar reflectivities, so its edges are the only lines on it. A
+//!   `edges()` are the 12 model lines); its six faces are uniform — x faces dark, y faces
+//!   bright, z faces mid-grey, each with its own lidar reflectivity — so its edges are the
+//!   only lines on it and each shows in the events. A
 //!   checkerboard is a board of `(columns + 1) × (rows + 1)` squares centred on the target
 //!   origin in its x–y plane (normal +z, the frame of `TargetShape::Board`), the square at its
 //!   −x, −y corner dark. A planar line set is a light board spanning the lines (5 cm margin)
@@ -423,15 +424,17 @@ fn add_target(scene: &mut Scene, shape: &TargetShape) -> Result<Vec<Point3<f64>>
                     "box size_m must be positive, found {size_m:?}"
                 )));
             }
-            // Faces −x, +x, −y, +y, −z, +z: uniform, clearly different albedos and
-            // reflectivities.
+            // Faces −x, +x, −y, +y, −z, +z: uniform; the x faces dark, the y faces bright,
+            // the z faces mid-grey, so every edge between two faces and every silhouette
+            // against the mid-grey room has a log-contrast of at least 0.4 (several event
+            // thresholds); distinct reflectivities for the lidar.
             let faces = [
-                (0.8, 0.6),
-                (0.55, 0.8),
-                (0.35, 0.5),
-                (0.65, 0.9),
-                (0.2, 0.4),
-                (0.9, 0.7),
+                (0.1, 0.6),
+                (0.1, 0.8),
+                (0.9, 0.5),
+                (0.9, 0.9),
+                (0.45, 0.4),
+                (0.5, 0.7),
             ];
             scene.add_box(
                 Body::Target,
