@@ -29,6 +29,11 @@ pub const FOOT_MAX_ITERATIONS: usize = 30;
 /// less than this many pixels (`|Δs| · ‖q'‖`). The distance is stationary in `s` at the foot,
 /// so stopping one step early changes it by only `O(κ Δ²)` (`κ` the curvature): `~1e-14` px.
 pub const FOOT_TOLERANCE_PX: f64 = 1e-7;
+/// When [`FOOT_MAX_ITERATIONS`] are used up, a foot whose last step was below this many
+/// pixels is still accepted: rounding can keep a far-out foot's steps just above
+/// [`FOOT_TOLERANCE_PX`] (seen at 1.03e-7 px), and the distance then differs from the
+/// converged one by `O(κ Δ²)`, far below any measurement's noise.
+pub const FOOT_ACCEPT_PX: f64 = 1e-4;
 
 /// Why the distance of a pixel to a line image is undefined.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
@@ -108,7 +113,8 @@ pub fn closest_point_on_line_image<C: CameraModel>(
         let ds = tangent.dot(&residual) / tn2;
         let tn = tn2.sqrt();
         step_px = ds.abs() * tn;
-        if step_px <= FOOT_TOLERANCE_PX {
+        let last = iteration == FOOT_MAX_ITERATIONS && step_px <= FOOT_ACCEPT_PX;
+        if step_px <= FOOT_TOLERANCE_PX || last {
             let normal = Vector2::new(-tangent.y, tangent.x) / tn;
             return Ok(LineImageFoot {
                 s,

@@ -42,7 +42,8 @@ pub struct CameraView {
 
 /// Reads, detects and matches one camera's views. `instants` are `(view, t_ns)` sorted by time;
 /// `window_ns` the event window centred on each instant; `guess` the camera at its intrinsics
-/// guess (used to undistort lines for matching).
+/// guess (used to undistort lines for matching); `priors` a guess of `T_cam_target` per view
+/// (from another camera of the rig through the extrinsic guesses) for local matching first.
 #[allow(clippy::too_many_arguments)]
 pub fn camera_views(
     input: &SensorInput,
@@ -51,6 +52,7 @@ pub fn camera_views(
     params: &LineParams,
     guess: &Camera,
     model: &TargetModel,
+    priors: &std::collections::BTreeMap<u32, SE3>,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Vec<CameraView>, PipelineError> {
     let mut stream = open_events(input)?;
@@ -110,7 +112,7 @@ pub fn camera_views(
                 });
                 raw_points.push(pts);
             }
-            match match_view(&observed, model, &k, None, &opts) {
+            match match_view(&observed, model, &k, priors.get(&view), &opts) {
                 Ok(m) => {
                     cv.lines = m
                         .pairs

@@ -109,6 +109,9 @@ impl Default for PipelineOptions {
     }
 }
 
+/// A camera whose own bundle adjustment leaves more than this line RMS (px) is not calibrated.
+pub const MAX_CAMERA_RMS_PX: f64 = 1.0;
+
 /// One camera's result of the per-camera stage.
 #[derive(Clone, Debug)]
 pub struct CameraStage {
@@ -282,8 +285,15 @@ pub fn calibrate(
     // 4. cameras
     let mut stages: Vec<CameraStage> = Vec::new();
     for cam in &plan.cameras {
+        // a camera after the first is matched from the first's poses moved by the rig
+        // file's extrinsic guesses, when both have one: local matching is far more reliable
+        // than a search from scratch when the target is half out of view
+        let priors = stages
+            .first()
+            .and_then(|first| prior_poses(&plan, first, &cam.name))
+            .unwrap_or_default();
         match camera_stage(
-            loaded, &plan, cam, &inputs, &instants, &model, options, progress,
+            loaded, &plan, cam, &inputs, &instants, &model, &priors, options, progress,
         ) {
             Ok(s) => stages.push(s),
             Err(why) => incomplete.push(format!("camera `{}`: {why}", cam.name)),
@@ -411,6 +421,54 @@ pub fn calibrate(
     Ok(out)
 }
 
+/// `T_cam_target` per view of `first`'s views moved into camera `cam` by the extrinsic
+/// guesses (`None` when either guess is missing).
+fn prior_poses(plan: &Plan, first: &CameraStage, cam: &str) -> Option<BTreeMap<u32, SE3>> {
+    let guess = |name: &str| -> Option<SE3> {
+        let c = plan.cameras.iter().find(|c| c.name == name)?;
+        if c.is_reference {
+            return Some(SE3::IDENTITY);
+        }
+        c.extrinsic_guess
+            .map(|(x, r)| SE3::from_xyz_rpy_deg(x, r))
+    };
+    let t_cam_first = guess(cam)?.inverse().compose(&guess(&first.name)?);
+    Some(
+        first
+            .poses
+            .iter()
+            .map(|(v, t)| (*v, t_cam_first.compose(t)))
+            .collect(),
+    )
+}
+
+/// Views whose line RMS (over their kept lines) exceeds `max(3 × median, 1 px)`.
+fn bad_views(graph: &RigGraph, sol: &rig_graph::GraphSolution) -> Vec<u32> {
+    let mut per_view: BTreeMap<u32, (f64, usize)> = BTreeMap::new();
+    for (i, o) in graph.lines.iter().enumerate() {
+        let r = sol.line_rms_px[i];
+        if r.is_finite() && !sol.rejected_lines.contains(&i) {
+            let e = per_view.entry(o.view).or_default();
+            e.0 += r * r;
+            e.1 += 1;
+        }
+    }
+    let rms: Vec<(u32, f64)> = per_view
+        .iter()
+        .map(|(v, (s, n))| (*v, (s / *n as f64).sqrt()))
+        .collect();
+    if rms.len() < 4 {
+        return Vec::new();
+    }
+    let mut sorted: Vec<f64> = rms.iter().map(|r| r.1).collect();
+    sorted.sort_by(f64::total_cmp);
+    let limit = (3.0 * sorted[sorted.len() / 2]).max(1.0);
+    rms.into_iter()
+        .filter(|(_, r)| *r > limit)
+        .map(|(v, _)| v)
+        .collect()
+}
+
 fn span_ns(span_s: [f64; 2]) -> (i64, i64) {
     (
         (span_s[0] * 1e9).round() as i64,
@@ -477,6 +535,7 @@ fn camera_stage(
     inputs: &inputs::Inputs,
     instants: &[ViewInstant],
     model: &TargetModel,
+    priors: &BTreeMap<u32, SE3>,
     options: &PipelineOptions,
     progress: &dyn Progress,
 ) -> Result<CameraStage, String> {
@@ -528,6 +587,7 @@ fn camera_stage(
         &line_params,
         &guess_camera,
         model,
+        priors,
         &|n| progress.advance(n),
     )
     .map_err(|e| e.to_string())?;
@@ -593,10 +653,23 @@ fn camera_stage(
         }
     }
     progress.stage(&format!("adjust {}", cam.name), None);
-    let sol = graph
+    let mut sol = graph
         .solve(&solver_options(&loaded.rig))
         .map_err(|e| e.to_string())?;
     graph.update_from(&sol.problem);
+    // a view matched with a wrong pose shows as a view whose lines all fit badly: drop views
+    // whose RMS is beyond max(3 × the median view RMS, 1 px) and solve again
+    let bad_views = bad_views(&graph, &sol);
+    let mut dropped_views = 0;
+    if !bad_views.is_empty() {
+        dropped_views = bad_views.len();
+        graph.target_poses.retain(|v, _| !bad_views.contains(v));
+        graph.lines.retain(|o| !bad_views.contains(&o.view));
+        sol = graph
+            .solve(&solver_options(&loaded.rig))
+            .map_err(|e| e.to_string())?;
+        graph.update_from(&sol.problem);
+    }
     let kept: Vec<f64> = sol
         .line_rms_px
         .iter()
@@ -606,14 +679,25 @@ fn camera_stage(
         .collect();
     let rms = (kept.iter().sum::<f64>() / kept.len().max(1) as f64).sqrt();
     progress.finish(&format!(
-        "adjust {}: {} views, {} lines ({} rejected), RMS {:.3} px, {}",
+        "adjust {}: {} views ({} dropped), {} lines ({} rejected), RMS {:.3} px, {}",
         cam.name,
         graph.target_poses.len(),
+        dropped_views,
         graph.lines.len(),
         sol.rejected_lines.len(),
         rms,
         sol.summary.termination
     ));
+    // a camera whose own lines do not fit one pinhole-radtan camera to 1 px was matched
+    // wrongly in too many views; it would pull every other sensor off in the joint solve
+    if rms > MAX_CAMERA_RMS_PX {
+        return Err(format!(
+            "its own bundle adjustment leaves {rms:.2} px RMS over {} views (more than \
+             {MAX_CAMERA_RMS_PX} px): the target was matched wrongly in too many views, so it \
+             is left out of the joint solve",
+            graph.target_poses.len()
+        ));
+    }
     let lines = graph
         .lines
         .iter()

@@ -18,7 +18,7 @@ use crate::geometry::camera::CameraModelKind;
 use crate::graph::factors::lidar_target_chain::LidarToTarget;
 use crate::graph::factors::line_reprojection::LineReprojectionFactor;
 use crate::graph::factors::point_to_plane::PointToPlaneFactor;
-use crate::graph::{Key, Loss, NoiseModel, Problem};
+use crate::graph::{Factor, Key, Loss, NoiseModel, Problem};
 use crate::solve::{SolverOptions, Summary};
 
 /// A camera in the graph.
@@ -149,7 +149,8 @@ impl RigGraph {
     ) -> Result<(Problem, Vec<Option<usize>>, Vec<Option<usize>>), PipelineError> {
         let err = |e: &dyn std::fmt::Display| PipelineError::Solve(e.to_string());
         // a view enters only with enough observations to fix its pose: 4 lines, or 3 lines
-        // and lidar points, or lidar points on 3 faces' worth (≥ 30 points)
+        // and lidar points (points on the one or two faces a lidar sees do not fix all six
+        // degrees of freedom alone)
         let mut per_view: BTreeMap<u32, (usize, usize)> = BTreeMap::new();
         for (i, o) in self.lines.iter().enumerate() {
             if !skip_lines[i] && o.points.len() >= 2 {
@@ -164,7 +165,7 @@ impl RigGraph {
         let usable = |v: &u32| {
             per_view
                 .get(v)
-                .is_some_and(|&(l, pl)| l >= 4 || (l >= 3 && pl >= 10) || pl >= 30)
+                .is_some_and(|&(l, pl)| l >= 4 || (l >= 3 && pl >= 10))
         };
         let mut p = Problem::new();
         for c in &self.cameras {
@@ -220,6 +221,12 @@ impl RigGraph {
                 o.points.clone(),
             )
             .map_err(|e| err(&e))?;
+            // a line whose residual is undefined at the start (its model line behind the
+            // camera, a foot that does not converge) would stop the whole solve: leave it out
+            let mut r = vec![0.0; f.residual_dim()];
+            if f.evaluate(p.values(), &mut r, None).is_err() || r.iter().any(|x| !x.is_finite()) {
+                continue;
+            }
             line_block[i] = Some(
                 p.add_factor(Box::new(f), px.clone(), loss.clone())
                     .map_err(|e| err(&e))?,

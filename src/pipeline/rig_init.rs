@@ -60,10 +60,14 @@ fn mean_pose(poses: &[SE3]) -> Option<SE3> {
 }
 
 /// `T_anchor_cam` from the common views, with the per-view symmetry choice.
+/// Per-view relative poses carry the single-camera depth error (≈ 1 % of the distance), so
+/// views agree when within 3° of rotation plus translation at 1° per 1.7 cm. `guess` (the rig
+/// file's extrinsic guesses) joins the candidates as a seed.
 fn relative_pose(
     anchor: &CameraStage,
     cam: &CameraStage,
     symmetries: &[SE3],
+    guess: Option<SE3>,
 ) -> Option<(SE3, BTreeMap<u32, usize>, usize)> {
     let mut cands: Vec<(u32, usize, SE3)> = Vec::new();
     for (v, t_a) in &anchor.poses {
@@ -77,7 +81,7 @@ fn relative_pose(
     let agree = |x: &SE3| -> Vec<(u32, usize, SE3)> {
         let mut best: BTreeMap<u32, (f64, usize, SE3)> = BTreeMap::new();
         for (v, k, y) in &cands {
-            let d = pose_distance(x, y, 0.1);
+            let d = pose_distance(x, y, 1.0);
             if d < 3f64.to_radians() && best.get(v).is_none_or(|b| d < b.0) {
                 best.insert(*v, (d, *k, *y));
             }
@@ -86,28 +90,79 @@ fn relative_pose(
     };
     let (_, best) = cands
         .iter()
-        .map(|(_, _, x)| agree(x))
+        .map(|(_, _, x)| *x)
+        .chain(guess)
+        .map(|x| agree(&x))
         .enumerate()
         .max_by(|a, b| a.1.len().cmp(&b.1.len()).then(b.0.cmp(&a.0)))?;
+    let poses: Vec<SE3> = best.iter().map(|(_, _, p)| *p).collect();
+    let mean = mean_pose(&poses)?;
+    // once more around the mean, which is better than any single view
+    let best = agree(&mean);
     let poses: Vec<SE3> = best.iter().map(|(_, _, p)| *p).collect();
     let mean = mean_pose(&poses)?;
     let syms = best.iter().map(|(v, k, _)| (*v, *k)).collect();
     Some((mean, syms, best.len()))
 }
 
+/// The target-frame faces a lidar face can be: for a box the six faces, for a board its
+/// two sides.
+fn candidate_planes(shape: &LidarShape) -> Vec<crate::lidar::plane::Plane> {
+    let mut out = Vec::new();
+    for axis in 0..3 {
+        for sign in [-1.0, 1.0] {
+            let mut vp = Vector3::zeros();
+            vp[axis] = sign;
+            if let Some(p) = shape.face_plane(axis, &vp) {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// The target-frame plane of a lidar face: with a pose estimate `t_target_lidar`, the
+/// candidate face its points fit best (mean |distance| under 5 cm, else none); without one,
+/// the face on the lidar's size-based axis on the side facing `viewpoint`.
+pub fn face_plane_for(
+    face: &super::lidar_views::LidarFace,
+    shape: &LidarShape,
+    t_target_lidar: Option<&SE3>,
+    viewpoint: &Vector3<f64>,
+) -> Option<crate::lidar::plane::Plane> {
+    let Some(t) = t_target_lidar else {
+        return shape.face_plane(face.normal_axis, viewpoint);
+    };
+    let step = (face.points.len() / 50).max(1);
+    let pts: Vec<Vector3<f64>> = face.points.iter().step_by(step).map(|p| t.act(p)).collect();
+    candidate_planes(shape)
+        .into_iter()
+        .map(|pl| {
+            let m = pts.iter().map(|q| (pl.normal.dot(q) + pl.d).abs()).sum::<f64>()
+                / pts.len().max(1) as f64;
+            (m, pl)
+        })
+        .filter(|(m, _)| *m < 0.05)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, pl)| pl)
+}
+
 /// Target planes of a view in the frame of a camera at `t_cam_target`, with the lidar's
-/// faces: point-to-plane terms for the SDP.
+/// faces: point-to-plane terms for the SDP. `t_cam_lidar`, when known, associates each lidar
+/// face with the model face it fits.
 fn add_view_terms(
     terms: &mut PoseTerms,
     view: &LidarTargetView,
     t_cam_target: &SE3,
     shape: &LidarShape,
+    t_cam_lidar: Option<&SE3>,
     weight: f64,
     max_points: usize,
 ) {
     let viewpoint = t_cam_target.inverse().act(&Vector3::zeros());
+    let t_target_lidar = t_cam_lidar.map(|t| t_cam_target.inverse().compose(t));
     for f in &view.faces {
-        let Some(plane) = shape.face_plane(f.normal_axis, &viewpoint) else {
+        let Some(plane) = face_plane_for(f, shape, t_target_lidar.as_ref(), &viewpoint) else {
             continue;
         };
         let n_c = t_cam_target.rotation().act(&plane.normal);
@@ -140,6 +195,23 @@ pub fn initialise_rig(
     else {
         return out;
     };
+    let guess = |name: &str| -> Option<SE3> {
+        if name == plan.reference {
+            return Some(SE3::IDENTITY);
+        }
+        let g = plan
+            .cameras
+            .iter()
+            .find(|c| c.name == name)
+            .and_then(|c| c.extrinsic_guess)
+            .or_else(|| {
+                plan.lidars
+                    .iter()
+                    .find(|l| l.name == name)
+                    .and_then(|l| l.extrinsic_guess)
+            })?;
+        Some(SE3::from_xyz_rpy_deg(g.0, g.1))
+    };
     // cameras relative to the anchor
     let mut t_anchor: BTreeMap<String, SE3> = BTreeMap::new();
     t_anchor.insert(anchor.name.clone(), SE3::IDENTITY);
@@ -148,7 +220,10 @@ pub fn initialise_rig(
     }
     let mut parts = vec![];
     for s in stages.iter().filter(|s| s.name != anchor.name) {
-        match relative_pose(anchor, s, symmetries) {
+        let rel_guess = guess(&anchor.name)
+            .zip(guess(&s.name))
+            .map(|(a, b)| a.inverse().compose(&b));
+        match relative_pose(anchor, s, symmetries, rel_guess) {
             Some((t, syms, n)) if n >= 2 => {
                 parts.push(format!("{}↔{} from {n} common views", anchor.name, s.name));
                 t_anchor.insert(s.name.clone(), t);
@@ -166,35 +241,66 @@ pub fn initialise_rig(
     // lidars relative to the anchor, by the SDP
     for (li, l) in plan.lidars.iter().enumerate() {
         let Some(shape) = shape else { break };
-        let mut terms = PoseTerms::new();
-        let mut n_views = 0;
-        for (view, &(lj, cc, i)) in view_lidar {
-            if lj != li {
-                continue;
+        let build = |est: Option<&SE3>| {
+            let mut terms = PoseTerms::new();
+            let mut n_views = 0;
+            for (view, &(lj, cc, i)) in view_lidar {
+                if lj != li {
+                    continue;
+                }
+                let (Some(t_a_target), Some(lv)) = (
+                    anchor.poses.get(view),
+                    lidar_views.get(&(lj, cc)).and_then(|v| v.get(i)),
+                ) else {
+                    continue;
+                };
+                add_view_terms(&mut terms, lv, t_a_target, shape, est, 1e4, 200);
+                n_views += 1;
             }
-            let (Some(t_a_target), Some(lv)) = (
-                anchor.poses.get(view),
-                lidar_views.get(&(lj, cc)).and_then(|v| v.get(i)),
-            ) else {
-                continue;
-            };
-            add_view_terms(&mut terms, lv, t_a_target, shape, 1e4, 200);
-            n_views += 1;
-        }
-        if n_views == 0 {
-            if !l.is_reference || plan.lidars.len() > 0 {
-                incomplete.push(format!(
-                    "lidar `{}`: no view where both it and camera `{}` saw the target",
-                    l.name, anchor.name
-                ));
+            (terms, n_views)
+        };
+        // RMS point-to-plane distance of a pose (weights are 1e4 = 1/(1 cm)²)
+        let rms = |terms: &PoseTerms, t: &SE3| {
+            let r = nalgebra::Rotation3::from_matrix_unchecked(t.rotation().matrix());
+            let n = terms.plane_terms().max(1) as f64;
+            (terms.cost(&r, t.translation()).max(0.0) / n / 1e4).sqrt()
+        };
+        // faces are associated by their size and the side facing the camera first, or by the
+        // rig file's guesses when both exist; then once more with the SDP's own estimate
+        let guessed = guess(&anchor.name)
+            .zip(guess(&l.name))
+            .map(|(a, b)| a.inverse().compose(&b));
+        let mut est = guessed;
+        let mut result = None;
+        for _round in 0..2 {
+            let (terms, n_views) = build(est.as_ref());
+            if n_views == 0 || terms.plane_terms() < 6 {
+                break;
             }
-            continue;
+            match solve_pose_sdp(&terms) {
+                Ok(sdp) => {
+                    let t = SE3::from_parts(SO3::from_rotation(&sdp.rotation), sdp.translation);
+                    let cert = format!(
+                        "{}, RMS {:.1} mm over {} points",
+                        sdp.certificate,
+                        rms(&terms, &t) * 1e3,
+                        terms.plane_terms()
+                    );
+                    est = Some(t);
+                    result = Some(Ok((t, cert, n_views)));
+                }
+                Err(e) => {
+                    result = Some(Err(e));
+                    break;
+                }
+            }
         }
-        match solve_pose_sdp(&terms) {
-            Ok(sdp) => {
-                let t_anchor_lidar =
-                    SE3::from_parts(SO3::from_rotation(&sdp.rotation), sdp.translation);
-                let cert = format!("{}", sdp.certificate);
+        match result {
+            None => incomplete.push(format!(
+                "lidar `{}`: no view where both it and camera `{}` saw the target",
+                l.name, anchor.name
+            )),
+            Some(Ok((t_anchor_lidar, cert, n_views))) => {
                 parts.push(format!(
                     "{}→{} SDP over {n_views} views: {cert}",
                     l.name, anchor.name
@@ -202,7 +308,9 @@ pub fn initialise_rig(
                 out.certificates.push((l.name.clone(), cert));
                 t_anchor.insert(l.name.clone(), t_anchor_lidar);
             }
-            Err(e) => incomplete.push(format!("lidar `{}`: SDP initialisation: {e}", l.name)),
+            Some(Err(e)) => {
+                incomplete.push(format!("lidar `{}`: SDP initialisation: {e}", l.name))
+            }
         }
     }
     // into the reference frame
@@ -269,8 +377,9 @@ pub fn add_plane_observations(
             continue;
         };
         let viewpoint = t_ref_target.inverse().act(t_ref_lidar.translation());
+        let t_target_lidar = t_ref_target.inverse().compose(&t_ref_lidar);
         for f in &lv.faces {
-            let Some(plane) = shape.face_plane(f.normal_axis, &viewpoint) else {
+            let Some(plane) = face_plane_for(f, shape, Some(&t_target_lidar), &viewpoint) else {
                 continue;
             };
             let step = (f.points.len() / per_face.max(1)).max(1);
