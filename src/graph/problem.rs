@@ -8,7 +8,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use super::{Factor, Key, Loss, NoiseModel, Values};
+use super::{CostTerm, Factor, Key, Loss, NoiseModel, Values};
 use crate::geometry::Manifold;
 
 /// Why a problem could not be built as asked.
@@ -75,11 +75,13 @@ pub struct ResidualBlock {
     pub loss: Loss,
 }
 
-/// A nonlinear least-squares problem `min_x ½ Σᵢ ρᵢ(‖Lᵢ rᵢ(x)‖²)` on manifolds.
+/// A nonlinear least-squares problem `min_x ½ Σᵢ ρᵢ(‖Lᵢ rᵢ(x)‖²)` on manifolds, optionally
+/// with general cost terms `+ Σₖ cₖ(x)` (see [`CostTerm`]).
 #[derive(Default)]
 pub struct Problem {
     values: Values,
     blocks: Vec<ResidualBlock>,
+    cost_terms: Vec<Box<dyn CostTerm>>,
     constant: BTreeSet<Key>,
     constant_coordinates: BTreeMap<Key, BTreeSet<usize>>,
     eliminated: BTreeSet<Key>,
@@ -134,6 +136,33 @@ impl Problem {
             loss,
         });
         Ok(self.blocks.len() - 1)
+    }
+
+    /// Adds a general cost term `c(x)` (mutual information, …) to the objective; returns its
+    /// index. Its variables must have values. The least-squares blocks are unaffected.
+    pub fn add_cost_term(&mut self, term: Box<dyn CostTerm>) -> Result<usize, ProblemError> {
+        let kind = term.kind();
+        for (i, key) in term.keys().iter().enumerate() {
+            if !self.values.contains(key) {
+                return Err(ProblemError::MissingVariable {
+                    factor: kind,
+                    key: key.clone(),
+                });
+            }
+            if term.keys()[..i].contains(key) {
+                return Err(ProblemError::DuplicateKey {
+                    factor: kind,
+                    key: key.clone(),
+                });
+            }
+        }
+        self.cost_terms.push(term);
+        Ok(self.cost_terms.len() - 1)
+    }
+
+    /// The general cost terms in insertion order.
+    pub fn cost_terms(&self) -> &[Box<dyn CostTerm>] {
+        &self.cost_terms
     }
 
     fn dim_of(&self, key: &Key) -> Result<usize, ProblemError> {

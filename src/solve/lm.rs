@@ -23,7 +23,10 @@ use super::linear::cholesky::{Factorisation, ReducedSolver};
 use super::linear::normal_equations::{NormalEquations, apply_scale, jacobi_scale};
 use super::linear::schur;
 use super::options::{LinearSolverKind, SolverOptions};
-use super::program::{EvalFailure, EvaluatedBlock, Layout, SolveError, evaluate};
+use super::program::{
+    EvalFailure, EvaluatedBlock, EvaluatedCostTerm, Layout, SolveError, evaluate,
+    evaluate_cost_terms,
+};
 use super::summary::{IterationSummary, Summary, Termination};
 use crate::graph::Problem;
 
@@ -43,6 +46,60 @@ struct Linearisation {
     gradient_max_norm: f64,
     /// Clamped LM diagonal in scaled coordinates.
     lm_diagonal: Vec<f64>,
+    /// General cost terms, scaled (their gradients and Hessians are already in `ne`).
+    cost_terms: Vec<EvaluatedCostTerm>,
+}
+
+/// `F(x)` without derivatives: the least-squares cost plus the general cost terms.
+fn total_cost(
+    problem: &Problem,
+    layout: &Layout,
+    values: &crate::graph::Values,
+    pool: Option<&rayon::ThreadPool>,
+) -> Result<f64, EvalFailure> {
+    let (cost, _) = evaluate(problem, layout, values, false, pool)?;
+    if problem.cost_terms().is_empty() {
+        return Ok(cost);
+    }
+    let (terms, _) = evaluate_cost_terms(problem, layout, values, false)?;
+    Ok(cost + terms)
+}
+
+/// Adds the scaled cost terms `S Hₖ S`, `S gₖ` to the normal equations.
+fn add_cost_terms(
+    layout: &Layout,
+    ne: &mut NormalEquations,
+    terms: &mut [EvaluatedCostTerm],
+    scale: &[f64],
+) {
+    // Global column → (variable, coordinate inside its free block).
+    let var_of = |c: usize| {
+        let v = layout.vars[..layout.num_calib].partition_point(|v| v.offset + v.size() <= c);
+        (v, c - layout.vars[v].offset)
+    };
+    for t in terms {
+        for (i, &ci) in t.columns.iter().enumerate() {
+            t.gradient[i] *= scale[ci];
+            for (j, &cj) in t.columns.iter().enumerate() {
+                t.hessian[(i, j)] *= scale[ci] * scale[cj];
+            }
+        }
+        for (i, &ci) in t.columns.iter().enumerate() {
+            ne.g[ci] += t.gradient[i];
+            ne.diag[ci] += t.hessian[(i, i)];
+            let (p, li) = var_of(ci);
+            for (j, &cj) in t.columns.iter().enumerate() {
+                let (q, lj) = var_of(cj);
+                if p <= q {
+                    let (np, nq) = (layout.vars[p].size(), layout.vars[q].size());
+                    ne.calib
+                        .entry((p, q))
+                        .or_insert_with(|| nalgebra::DMatrix::zeros(np, nq))[(li, lj)] +=
+                        t.hessian[(i, j)];
+                }
+            }
+        }
+    }
 }
 
 fn linearise(
@@ -55,17 +112,24 @@ fn linearise(
     times: &mut StageTimes,
 ) -> Result<(f64, Linearisation), EvalFailure> {
     let t = Instant::now();
-    let (cost, mut blocks) = evaluate(problem, layout, values, true, pool)?;
+    let (mut cost, mut blocks) = evaluate(problem, layout, values, true, pool)?;
+    let mut cost_terms = Vec::new();
+    if !problem.cost_terms().is_empty() {
+        let (c, terms) = evaluate_cost_terms(problem, layout, values, true)?;
+        cost += c;
+        cost_terms = terms;
+    }
     times.jacobian += t.elapsed();
     let t = Instant::now();
     // As in Ceres, the column scaling is computed from the first Jacobian and then kept, so
     // the scaled problem (and the damping's metric) does not change between iterations.
     let scale = match scale {
         Some(s) => s.to_vec(),
-        None => jacobi_scale(layout, &blocks, options.jacobi_scaling),
+        None => jacobi_scale(layout, &blocks, &cost_terms, options.jacobi_scaling),
     };
     apply_scale(layout, &mut blocks, &scale);
-    let ne = NormalEquations::assemble(layout, &blocks);
+    let mut ne = NormalEquations::assemble(layout, &blocks);
+    add_cost_terms(layout, &mut ne, &mut cost_terms, &scale);
     let gradient_max_norm =
         ne.g.iter()
             .zip(&scale)
@@ -85,6 +149,7 @@ fn linearise(
             ne,
             gradient_max_norm,
             lm_diagonal,
+            cost_terms,
         },
     ))
 }
@@ -104,6 +169,14 @@ fn model_cost_change(layout: &Layout, lin: &Linearisation, step: &[f64]) -> f64 
             }
         }
         jd_sq += jd.iter().map(|x| x * x).sum::<f64>();
+    }
+    for t in &lin.cost_terms {
+        // δ̃ᵀ H̃ₖ δ̃ over the term's columns.
+        for (i, &ci) in t.columns.iter().enumerate() {
+            for (j, &cj) in t.columns.iter().enumerate() {
+                jd_sq += step[ci] * t.hessian[(i, j)] * step[cj];
+            }
+        }
     }
     let gd: f64 = lin.ne.g.iter().zip(step).map(|(g, d)| g * d).sum();
     -(gd + 0.5 * jd_sq)
@@ -165,8 +238,10 @@ pub(crate) fn thread_pool(n: usize) -> Result<Option<rayon::ThreadPool>, SolveEr
         .map_err(|_| SolveError::Threads(n))
 }
 
-/// Minimises `½ Σ ρ(‖L r(x)‖²)` over the free variables of `problem`, starting from and
-/// writing back to `problem.values_mut()`.
+/// Minimises `½ Σ ρ(‖L r(x)‖²) + Σ cₖ(x)` (the least-squares blocks plus the general cost
+/// terms, see [`crate::graph::CostTerm`]) over the free variables of `problem`, starting from
+/// and writing back to `problem.values_mut()`. With cost terms, `LinearSolverKind::DenseQr`
+/// steps are taken from the normal equations.
 ///
 /// Structural errors (a factor reading a missing variable, an elimination set that is not
 /// independent) are `Err`; every numerical outcome, including failure at the start, is a
@@ -266,7 +341,11 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary, 
             };
 
             let t = Instant::now();
-            let step = if options.linear_solver == LinearSolverKind::DenseQr {
+            // Dense QR works on J itself; with general cost terms (curvature without a
+            // Jacobian) the step comes from the normal equations instead.
+            let step = if options.linear_solver == LinearSolverKind::DenseQr
+                && lin.cost_terms.is_empty()
+            {
                 dense_qr_step(&layout, &lin, mu)
             } else {
                 schur::reduce(&lin.ne, &layout, mu, &lin.lm_diagonal, pool).and_then(|red| {
@@ -298,12 +377,12 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary, 
                 let mut candidate = values.clone();
                 layout.retract(&mut candidate, &delta);
                 let t = Instant::now();
-                let new_cost = evaluate(problem, &layout, &candidate, false, pool);
+                let new_cost = total_cost(problem, &layout, &candidate, pool);
                 res_time += t.elapsed();
                 match new_cost {
                     Err(EvalFailure::Fatal(e)) => return Err(e),
                     Err(EvalFailure::Numerical(_)) => {}
-                    Ok((new_cost, _)) => {
+                    Ok(new_cost) => {
                         let change = cost - new_cost;
                         row.cost_change = change;
                         let quality = if model_change > 0.0 && model_change.is_finite() {
@@ -324,12 +403,13 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary, 
                             decrease_factor = 2.0;
                             row.cost = cost;
                             summary.num_successful_steps += 1;
-                            if change.abs() <= options.function_tolerance * old_cost {
+                            // |F|: with cost terms F may be negative (F ≥ 0 otherwise).
+                            if change.abs() <= options.function_tolerance * old_cost.abs() {
                                 row.iteration_time = it_start.elapsed();
                                 row.cumulative_time = start.elapsed();
                                 summary.iterations.push(row);
                                 break 'outer Termination::FunctionTolerance {
-                                    relative_decrease: change.abs() / old_cost,
+                                    relative_decrease: change.abs() / old_cost.abs(),
                                 };
                             }
                             match linearise(

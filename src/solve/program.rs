@@ -51,6 +51,40 @@ pub enum SolveError {
         /// The variable.
         key: Key,
     },
+    /// A general cost term could not read its variables.
+    #[error("cost term {term} (`{kind}`): {source}")]
+    CostTermValues {
+        /// Index of the cost term.
+        term: usize,
+        /// The term's kind.
+        kind: &'static str,
+        /// The underlying error.
+        source: crate::graph::ValuesError,
+    },
+    /// A general cost term touches a variable eliminated by the Schur complement.
+    #[error(
+        "cost term {term} (`{kind}`) touches the eliminated variable `{key}`; cost terms may only touch calibration variables"
+    )]
+    CostTermOnEliminated {
+        /// Index of the cost term.
+        term: usize,
+        /// The term's kind.
+        kind: &'static str,
+        /// The eliminated variable.
+        key: Key,
+    },
+    /// A general cost term returned a gradient or Hessian of the wrong size.
+    #[error(
+        "cost term {term} (`{kind}`) returned derivatives of the wrong size (expected {expected} tangent coordinates)"
+    )]
+    CostTermShape {
+        /// Index of the cost term.
+        term: usize,
+        /// The term's kind.
+        kind: &'static str,
+        /// The sum of its variables' tangent dimensions.
+        expected: usize,
+    },
     /// The thread pool could not be built.
     #[error("could not start {0} solver threads")]
     Threads(usize),
@@ -87,6 +121,9 @@ pub(crate) struct Layout {
     pub total_dim: usize,
     /// For each residual block, the variable index of each of its keys (`None`: constant).
     pub slots: Vec<Vec<Option<usize>>>,
+    /// For each cost term, per key: its offset in the term's gradient, its tangent dimension
+    /// and its variable index (`None`: constant).
+    pub cost_slots: Vec<Vec<(usize, usize, Option<usize>)>>,
 }
 
 impl Layout {
@@ -100,6 +137,19 @@ impl Layout {
                     .ok_or_else(|| SolveError::Values {
                         block: b,
                         kind: block.factor.kind(),
+                        source: crate::graph::ValuesError::Missing(key.clone()),
+                    })?
+                    .tangent_dim();
+                used.insert(key.clone(), dim);
+            }
+        }
+        for (t, term) in problem.cost_terms().iter().enumerate() {
+            for key in term.keys() {
+                let dim = values
+                    .get_dyn(key)
+                    .ok_or_else(|| SolveError::CostTermValues {
+                        term: t,
+                        kind: term.kind(),
                         source: crate::graph::ValuesError::Missing(key.clone()),
                     })?
                     .tangent_dim();
@@ -172,6 +222,27 @@ impl Layout {
             }
             slots.push(s);
         }
+        let mut cost_slots = Vec::with_capacity(problem.cost_terms().len());
+        for (t, term) in problem.cost_terms().iter().enumerate() {
+            let mut offset = 0;
+            let mut s = Vec::with_capacity(term.keys().len());
+            for key in term.keys() {
+                let dim = values.get_dyn(key).map_or(0, |v| v.tangent_dim());
+                let v = index.get(key).copied();
+                if let Some(v) = v
+                    && vars[v].eliminated
+                {
+                    return Err(SolveError::CostTermOnEliminated {
+                        term: t,
+                        kind: term.kind(),
+                        key: key.clone(),
+                    });
+                }
+                s.push((offset, dim, v));
+                offset += dim;
+            }
+            cost_slots.push(s);
+        }
         Ok(Layout {
             vars,
             index,
@@ -179,6 +250,7 @@ impl Layout {
             calib_dim,
             total_dim: offset,
             slots,
+            cost_slots,
         })
     }
 
@@ -352,4 +424,94 @@ pub(crate) fn evaluate(
         }
     }
     Ok((cost, blocks))
+}
+
+/// One evaluated cost term restricted to free coordinates: `(global column, gradient)` and the
+/// Hessian approximation over the same columns (unscaled).
+#[derive(Debug, Clone)]
+pub(crate) struct EvaluatedCostTerm {
+    pub columns: Vec<usize>,
+    pub gradient: Vec<f64>,
+    pub hessian: DMatrix<f64>,
+}
+
+/// Evaluates every general cost term at `values`, in term order; the summed value is
+/// independent of the number of threads (the terms are evaluated in sequence: each one
+/// typically parallelises internally).
+pub(crate) fn evaluate_cost_terms(
+    problem: &Problem,
+    layout: &Layout,
+    values: &Values,
+    derivatives: bool,
+) -> Result<(f64, Vec<EvaluatedCostTerm>), EvalFailure> {
+    let mut total = 0.0;
+    let mut out = Vec::new();
+    for (t, term) in problem.cost_terms().iter().enumerate() {
+        let e = match term.evaluate(values, derivatives) {
+            Ok(e) => e,
+            Err(FactorError::Values(source)) => {
+                return Err(EvalFailure::Fatal(SolveError::CostTermValues {
+                    term: t,
+                    kind: term.kind(),
+                    source,
+                }));
+            }
+            Err(FactorError::Undefined(why)) => {
+                return Err(EvalFailure::Numerical(format!(
+                    "cost term {t} (`{}`): {why}",
+                    term.kind()
+                )));
+            }
+        };
+        if !e.value.is_finite() {
+            return Err(EvalFailure::Numerical(format!(
+                "cost term {t} (`{}`) is not finite",
+                term.kind()
+            )));
+        }
+        total += e.value;
+        if !derivatives {
+            continue;
+        }
+        let slots = &layout.cost_slots[t];
+        let n: usize = slots.iter().map(|s| s.1).sum();
+        if e.gradient.len() != n || e.hessian.nrows() != n || e.hessian.ncols() != n {
+            return Err(EvalFailure::Fatal(SolveError::CostTermShape {
+                term: t,
+                kind: term.kind(),
+                expected: n,
+            }));
+        }
+        if e.gradient
+            .iter()
+            .chain(e.hessian.iter())
+            .any(|x| !x.is_finite())
+        {
+            return Err(EvalFailure::Numerical(format!(
+                "derivatives of cost term {t} (`{}`) are not finite",
+                term.kind()
+            )));
+        }
+        // Local index → global column, free coordinates only.
+        let mut local = Vec::new();
+        let mut columns = Vec::new();
+        for &(offset, _, v) in slots {
+            let Some(v) = v else { continue };
+            let var = &layout.vars[v];
+            for (i, &c) in var.free.iter().enumerate() {
+                local.push(offset + c);
+                columns.push(var.offset + i);
+            }
+        }
+        let gradient = local.iter().map(|&l| e.gradient[l]).collect();
+        let hessian = DMatrix::from_fn(local.len(), local.len(), |i, j| {
+            e.hessian[(local[i], local[j])]
+        });
+        out.push(EvaluatedCostTerm {
+            columns,
+            gradient,
+            hessian,
+        });
+    }
+    Ok((total, out))
 }

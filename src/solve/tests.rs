@@ -543,3 +543,127 @@ fn termination_tests_fire_as_documented() {
         summary.iterations.len()
     );
 }
+
+/// `c(x) = ½ (x − a)ᵀ Q (x − a) + offset`, exact gradient and Hessian.
+struct QuadraticCost {
+    keys: [Key; 1],
+    a: DVector<f64>,
+    q: DMatrix<f64>,
+    offset: f64,
+}
+
+impl crate::graph::CostTerm for QuadraticCost {
+    fn keys(&self) -> &[Key] {
+        &self.keys
+    }
+
+    fn evaluate(
+        &self,
+        values: &Values,
+        derivatives: bool,
+    ) -> Result<crate::graph::CostEvaluation, FactorError> {
+        let x: &DVector<f64> = values.get(&self.keys[0])?;
+        let d = x - &self.a;
+        let g = &self.q * &d;
+        let value = 0.5 * d.dot(&g) + self.offset;
+        if !derivatives {
+            return Ok(crate::graph::CostEvaluation::value_only(value));
+        }
+        Ok(crate::graph::CostEvaluation {
+            value,
+            gradient: g,
+            hessian: self.q.clone(),
+        })
+    }
+
+    fn kind(&self) -> &'static str {
+        "quadratic"
+    }
+}
+
+/// A least-squares prior `x − b` plus a general quadratic cost term `½(x − a)ᵀQ(x − a) − 100`
+/// (so that `F` is negative at the optimum): the solve lands on the closed-form minimiser
+/// `(I + Q)⁻¹ (b + Q a)` with the closed-form minimum, with every linear solver.
+#[test]
+fn general_cost_terms_join_the_least_squares_blocks() {
+    let key = Key::param("x");
+    let a = DVector::from_vec(vec![1.0, -2.0, 0.5]);
+    let b = DVector::from_vec(vec![-1.0, 3.0, 2.0]);
+    let m = DMatrix::from_row_slice(3, 3, &[2.0, 0.3, 0.0, -0.4, 1.0, 0.7, 0.1, 0.0, 1.5]);
+    let q = &m * m.transpose();
+    let lhs = DMatrix::<f64>::identity(3, 3) + &q;
+    let x_star = lhs.clone().lu().solve(&(&b + &q * &a)).unwrap();
+    let f_star = {
+        let (dr, dc) = (&x_star - &b, &x_star - &a);
+        0.5 * dr.norm_squared() + 0.5 * dc.dot(&(&q * &dc)) - 100.0
+    };
+    for kind in [
+        LinearSolverKind::Dense,
+        LinearSolverKind::Sparse,
+        LinearSolverKind::DenseQr,
+    ] {
+        let mut p = Problem::new();
+        p.insert(key.clone(), DVector::from_vec(vec![10.0, 10.0, -10.0]));
+        p.add_factor(
+            Box::new(Prior::new(key.clone(), b.clone())),
+            NoiseModel::Unit,
+            Loss::Trivial,
+        )
+        .unwrap();
+        p.add_cost_term(Box::new(QuadraticCost {
+            keys: [key.clone()],
+            a: a.clone(),
+            q: q.clone(),
+            offset: -100.0,
+        }))
+        .unwrap();
+        let opts = SolverOptions {
+            linear_solver: kind,
+            ..tight()
+        };
+        let summary = solve(&mut p, &opts).unwrap();
+        assert!(
+            summary.termination.is_converged(),
+            "{kind:?}: {}",
+            summary.full_report()
+        );
+        let x = vec_of(&p, &key);
+        assert!((&x - &x_star).amax() < 1e-8, "{kind:?}: {x} vs {x_star}");
+        assert!((summary.final_cost - f_star).abs() < 1e-10);
+        assert!(summary.final_cost < 0.0, "{}", summary.final_cost);
+    }
+}
+
+#[test]
+fn cost_terms_on_eliminated_or_missing_variables_are_rejected() {
+    let key = Key::param("x");
+    let term = || QuadraticCost {
+        keys: [Key::param("x")],
+        a: DVector::zeros(2),
+        q: DMatrix::identity(2, 2),
+        offset: 0.0,
+    };
+    let mut p = Problem::new();
+    assert!(matches!(
+        p.add_cost_term(Box::new(term())),
+        Err(crate::graph::ProblemError::MissingVariable { .. })
+    ));
+    p.insert(key.clone(), DVector::from_vec(vec![1.0, 1.0]));
+    p.add_cost_term(Box::new(term())).unwrap();
+    p.set_eliminated(&key).unwrap();
+    assert!(matches!(
+        solve(&mut p, &SolverOptions::default()),
+        Err(SolveError::CostTermOnEliminated { term: 0, .. })
+    ));
+    // Only a cost term, on a calibration variable: its minimum.
+    let mut p = Problem::new();
+    p.insert(key.clone(), DVector::from_vec(vec![1.0, 1.0]));
+    p.add_cost_term(Box::new(term())).unwrap();
+    let summary = solve(&mut p, &tight()).unwrap();
+    assert!(
+        summary.termination.is_converged(),
+        "{}",
+        summary.full_report()
+    );
+    assert!(vec_of(&p, &key).amax() < 1e-8);
+}

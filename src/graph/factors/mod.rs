@@ -6,10 +6,12 @@
 pub mod lidar_target_chain;
 pub mod line_reprojection;
 pub mod mutual_information;
+pub mod mutual_information_cost;
 pub mod point_to_line;
 pub mod point_to_plane;
 
 pub use lidar_target_chain::LidarToTarget;
 pub use line_reprojection::{LineFactorError, LineReprojectionFactor};
+pub use mutual_information_cost::MutualInformationCost;
 pub use point_to_line::PointToLineFactor;
 pub use point_to_plane::PointToPlaneFactor;

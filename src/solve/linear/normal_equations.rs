@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 
 use nalgebra::DMatrix;
 
-use crate::solve::program::{EvaluatedBlock, Layout};
+use crate::solve::program::{EvaluatedBlock, EvaluatedCostTerm, Layout};
 
 /// The rows of `H` of one eliminated variable.
 #[derive(Debug, Clone)]
@@ -28,8 +28,14 @@ pub(crate) struct NormalEquations {
     pub diag: Vec<f64>,
 }
 
-/// Column scaling `sⱼ = 1/(1 + ‖J_{·j}‖)` (Ceres' Jacobi scaling), or ones.
-pub(crate) fn jacobi_scale(layout: &Layout, blocks: &[EvaluatedBlock], enabled: bool) -> Vec<f64> {
+/// Column scaling `sⱼ = 1/(1 + √Hⱼⱼ)` with `H = JᵀJ + Σ Hₖ` (Ceres' Jacobi scaling,
+/// `√Hⱼⱼ = ‖J_{·j}‖` without general cost terms), or ones.
+pub(crate) fn jacobi_scale(
+    layout: &Layout,
+    blocks: &[EvaluatedBlock],
+    cost_terms: &[EvaluatedCostTerm],
+    enabled: bool,
+) -> Vec<f64> {
     let mut sq = vec![0.0; layout.total_dim];
     if !enabled {
         return vec![1.0; layout.total_dim];
@@ -40,6 +46,11 @@ pub(crate) fn jacobi_scale(layout: &Layout, blocks: &[EvaluatedBlock], enabled: 
             for c in 0..j.ncols() {
                 sq[off + c] += j.column(c).norm_squared();
             }
+        }
+    }
+    for t in cost_terms {
+        for (i, &c) in t.columns.iter().enumerate() {
+            sq[c] += t.hessian[(i, i)].max(0.0);
         }
     }
     sq.iter().map(|s| 1.0 / (1.0 + s.sqrt())).collect()
