@@ -37,6 +37,7 @@ pub fn data_file(rel: &str) -> Option<PathBuf> {
 
 pub mod box_registration;
 pub mod line_ba;
+pub mod mi_static_scenes;
 pub mod opencalib;
 /// The generator of synthetic scenes (re-exported from [`crate::rng`]).
 pub use crate::rng;

@@ -28,6 +28,7 @@
 //! scenes add up to one well-conditioned objective.
 
 use nalgebra::{Matrix6, Vector3, Vector6};
+use rayon::prelude::*;
 
 use crate::geometry::SE3;
 use crate::geometry::camera::{Camera, CameraModel};
@@ -37,6 +38,16 @@ use crate::sources::image_file::GrayImage;
 pub const DEFAULT_BINS: usize = 32;
 /// Fewer projected points than this and the histogram says nothing.
 pub const MIN_POINTS: usize = 100;
+/// Points per parallel work item of [`MutualInformation::evaluate`].
+const CHUNK: usize = 8192;
+
+/// The joint histogram of one chunk of points.
+struct Partial {
+    hist: Vec<f64>,
+    dhist: Vec<Vector6<f64>>,
+    used: usize,
+    inside: usize,
+}
 
 /// One static scene: lidar points with intensities, and the camera's intensity map.
 #[derive(Clone, Debug)]
@@ -58,6 +69,13 @@ pub struct MutualInformation {
     pub scenes: Vec<MiScene>,
     /// Histogram bins per dimension.
     pub bins: usize,
+    /// What a point that does not land in its map counts as. `None` (the default): it is left
+    /// out of the histogram, so the point set changes with the pose — and MI of a shrinking
+    /// subset can grow (the overlap bias of intensity-based registration). `Some(v)`: it
+    /// enters the histogram with map value `v` (e.g. 0, "no events", for event-count maps)
+    /// and no gradient, so every pose is scored on the same points (use with
+    /// [`MutualInformation::restricted_to_view`]).
+    pub outside_value: Option<f64>,
 }
 
 /// The objective and its derivatives at one pose.
@@ -69,7 +87,8 @@ pub struct MiEvaluation {
     pub gradient: Vector6<f64>,
     /// The PSD approximation of `−∂²MI/∂ξ²` (see the module documentation).
     pub hessian: Matrix6<f64>,
-    /// Points that projected into their map.
+    /// Points in the histogram (those that projected into their map, plus, with
+    /// [`MutualInformation::outside_value`], those that did not).
     pub points_used: usize,
 }
 
@@ -154,13 +173,20 @@ impl MutualInformation {
             camera,
             scenes,
             bins: DEFAULT_BINS,
+            outside_value: None,
         })
     }
 
-    /// MI at `t_cam_lidar`, with its gradient and Hessian approximation when `derivatives`.
-    pub fn evaluate(&self, t_cam_lidar: &SE3, derivatives: bool) -> Result<MiEvaluation, MiError> {
+    /// The joint histogram (and its derivative) of `scene.points[range]`.
+    fn accumulate(
+        &self,
+        scene: &MiScene,
+        range: std::ops::Range<usize>,
+        t_cam_lidar: &SE3,
+        derivatives: bool,
+    ) -> Partial {
         let b = self.bins;
-        let kb = b + 4; // camera bins, padded by 2 on each side for the cubic kernel
+        let kb = b + 4;
         let mut hist = vec![0.0f64; b * kb];
         let mut dhist = if derivatives {
             vec![Vector6::<f64>::zeros(); b * kb]
@@ -168,53 +194,146 @@ impl MutualInformation {
             Vec::new()
         };
         let mut used = 0usize;
+        let mut inside = 0usize;
         let scale = (b - 1) as f64;
-        for scene in &self.scenes {
-            for (p, &r) in scene.points.iter().zip(&scene.intensities) {
-                let (pc, d_pose, _) = t_cam_lidar.act_with_jacobians(p);
-                let Some(proj) = (if derivatives {
-                    self.camera.project_with_jacobians(&pc)
-                } else {
-                    self.camera
-                        .project(&pc)
-                        .map(|pixel| crate::geometry::camera::Projection {
-                            pixel,
+        for (p, &r) in scene.points[range.clone()]
+            .iter()
+            .zip(&scene.intensities[range])
+        {
+            let (pc, d_pose, _) = t_cam_lidar.act_with_jacobians(p);
+            let proj = if derivatives {
+                self.camera.project_with_jacobians(&pc)
+            } else {
+                self.camera
+                    .project(&pc)
+                    .map(|pixel| crate::geometry::camera::Projection {
+                        pixel,
+                        d_point: Default::default(),
+                        d_intrinsics: Default::default(),
+                    })
+            };
+            let sample = proj
+                .as_ref()
+                .and_then(|q| scene.map.bilinear(q.pixel.x, q.pixel.y));
+            let (m, du, dv, proj) = match (sample, proj) {
+                (Some((m, du, dv)), Some(q)) => {
+                    inside += 1;
+                    (m, du, dv, q)
+                }
+                _ => match self.outside_value {
+                    Some(v) => (
+                        v,
+                        0.0,
+                        0.0,
+                        crate::geometry::camera::Projection {
+                            pixel: Default::default(),
                             d_point: Default::default(),
                             d_intrinsics: Default::default(),
-                        })
-                }) else {
+                        },
+                    ),
+                    None => continue,
+                },
+            };
+            used += 1;
+            let a = ((r * b as f64) as usize).min(b - 1);
+            let bi = 2.0 + m.clamp(0.0, 1.0) * scale;
+            let k0 = bi.floor() as isize - 1;
+            let d_b = if derivatives {
+                // ∂bᵢ/∂ξ = (B−1) ∇I ∂π/∂p ∂(T p)/∂ξ.
+                let grad = nalgebra::RowVector2::new(du, dv) * proj.d_point * d_pose;
+                grad.transpose() * scale
+            } else {
+                Vector6::zeros()
+            };
+            for k in k0..k0 + 4 {
+                if k < 0 || k as usize >= kb {
                     continue;
-                };
-                let Some((m, du, dv)) = scene.map.bilinear(proj.pixel.x, proj.pixel.y) else {
-                    continue;
-                };
-                used += 1;
-                let a = ((r * b as f64) as usize).min(b - 1);
-                let bi = 2.0 + m.clamp(0.0, 1.0) * scale;
-                let k0 = bi.floor() as isize - 1;
-                let d_b = if derivatives {
-                    // ∂bᵢ/∂ξ = (B−1) ∇I ∂π/∂p ∂(T p)/∂ξ.
-                    let grad = nalgebra::RowVector2::new(du, dv) * proj.d_point * d_pose;
-                    grad.transpose() * scale
-                } else {
-                    Vector6::zeros()
-                };
-                for k in k0..k0 + 4 {
-                    if k < 0 || k as usize >= kb {
-                        continue;
-                    }
-                    let (w, dw) = bspline3(k as f64 - bi);
-                    let idx = a * kb + k as usize;
-                    hist[idx] += w;
-                    if derivatives {
-                        // ∂β₃(κ − bᵢ)/∂ξ = −β₃′(κ − bᵢ) ∂bᵢ/∂ξ
-                        dhist[idx] -= d_b * dw;
-                    }
+                }
+                let (w, dw) = bspline3(k as f64 - bi);
+                let idx = a * kb + k as usize;
+                hist[idx] += w;
+                if derivatives {
+                    // ∂β₃(κ − bᵢ)/∂ξ = −β₃′(κ − bᵢ) ∂bᵢ/∂ξ
+                    dhist[idx] -= d_b * dw;
                 }
             }
         }
-        if used < MIN_POINTS {
-            return Err(MiError::TooFewPoints { used });
+        Partial {
+            hist,
+            dhist,
+            used,
+            inside,
+        }
+    }
+
+    /// The same objective over the points that can be seen near `t_cam_lidar`: in front of
+    /// the camera and projecting inside the image widened by `margin` (a fraction of its
+    /// width and height, e.g. 0.25). Points far outside the view cannot enter the histogram
+    /// for any pose close to `t_cam_lidar`, so dropping them only saves time.
+    pub fn restricted_to_view(&self, t_cam_lidar: &SE3, margin: f64) -> MutualInformation {
+        let mut out = self.clone();
+        for s in &mut out.scenes {
+            let (w, h) = (s.map.width as f64, s.map.height as f64);
+            let (mx, my) = (margin * w, margin * h);
+            let keep: Vec<bool> = s
+                .points
+                .iter()
+                .map(|p| {
+                    let pc = t_cam_lidar.act(p);
+                    pc.z > 0.05
+                        && self.camera.project(&pc).is_some_and(|q| {
+                            q.x >= -mx && q.y >= -my && q.x <= w + mx && q.y <= h + my
+                        })
+                })
+                .collect();
+            let mut k = keep.iter();
+            s.points.retain(|_| *k.next().unwrap_or(&false));
+            let mut k = keep.iter();
+            s.intensities.retain(|_| *k.next().unwrap_or(&false));
+        }
+        out
+    }
+
+    /// MI at `t_cam_lidar`, with its gradient and Hessian approximation when `derivatives`.
+    pub fn evaluate(&self, t_cam_lidar: &SE3, derivatives: bool) -> Result<MiEvaluation, MiError> {
+        let b = self.bins;
+        let kb = b + 4; // camera bins, padded by 2 on each side for the cubic kernel
+        // Fixed chunks of points (independent of the thread count), summed in chunk order:
+        // the result is bit-identical for any number of threads.
+        let chunks: Vec<(usize, usize)> = self
+            .scenes
+            .iter()
+            .enumerate()
+            .flat_map(|(i, s)| (0..s.points.len().div_ceil(CHUNK)).map(move |c| (i, c * CHUNK)))
+            .collect();
+        let partial: Vec<Partial> = chunks
+            .par_iter()
+            .map(|&(i, start)| {
+                let scene = &self.scenes[i];
+                let end = (start + CHUNK).min(scene.points.len());
+                self.accumulate(scene, start..end, t_cam_lidar, derivatives)
+            })
+            .collect();
+        let mut hist = vec![0.0f64; b * kb];
+        let mut dhist = if derivatives {
+            vec![Vector6::<f64>::zeros(); b * kb]
+        } else {
+            Vec::new()
+        };
+        let mut used = 0usize;
+        let mut inside = 0usize;
+        for p in &partial {
+            used += p.used;
+            inside += p.inside;
+            for (h, x) in hist.iter_mut().zip(&p.hist) {
+                *h += x;
+            }
+            for (h, x) in dhist.iter_mut().zip(&p.dhist) {
+                *h += x;
+            }
+        }
+        if inside < MIN_POINTS {
+            return Err(MiError::TooFewPoints { used: inside });
         }
         let n = used as f64;
         let mut p_l = vec![0.0; b];

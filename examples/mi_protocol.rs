@@ -1,0 +1,165 @@
+//! L2E's protocol on simulated data: 30 static captures (lidar laser spots seen by an event
+//! camera, accumulated into event-count maps), 50 restarts drawn uniformly within ±5° per
+//! rotation axis and ±20 cm per translation axis of the truth, mutual-information refinement
+//! of `T_cam_lidar` from each; prints the error and spread table, then the basin of
+//! attraction (the converged fraction for growing start offsets).
+//!
+//! ```sh
+//! cargo run --release --example mi_protocol            # 30 scenes, 50 restarts
+//! cargo run --release --example mi_protocol -- 10 20   # 10 scenes, 20 restarts
+//! ```
+
+use rigcal::geometry::SE3;
+use rigcal::graph::factors::mutual_information::MutualInformation;
+use rigcal::init::mi_refine::{MiRefineOptions, refine_mi};
+use rigcal::rng::SplitMix64;
+use rigcal::testing::mi_static_scenes::{StaticCaptureOptions, static_captures};
+
+fn errors(truth: &SE3, t: &SE3) -> (f64, f64) {
+    (
+        truth
+            .rotation()
+            .inverse()
+            .compose(t.rotation())
+            .angle()
+            .to_degrees(),
+        (t.translation() - truth.translation()).norm() * 1e3,
+    )
+}
+
+fn start(truth: &SE3, rng: &mut SplitMix64, rot_deg: f64, trans_m: f64) -> SE3 {
+    let mut xi = nalgebra::Vector6::zeros();
+    for i in 0..3 {
+        xi[i] = rng.uniform(-trans_m, trans_m);
+        xi[3 + i] = rng.uniform(-rot_deg, rot_deg).to_radians();
+    }
+    // Offsets of the lidar pose in the camera frame: translation in metres, rotation about
+    // the camera axes (left perturbation), as a hand measurement would be off.
+    SE3::exp(&xi).compose(truth)
+}
+
+fn main() {
+    let args: Vec<usize> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
+    let n_scenes = args.first().copied().unwrap_or(30);
+    let n_starts = args.get(1).copied().unwrap_or(50);
+    let t0 = std::time::Instant::now();
+    let captures = match static_captures(&StaticCaptureOptions {
+        scenes: n_scenes,
+        ..StaticCaptureOptions::default()
+    }) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("simulation failed: {e}");
+            std::process::exit(1);
+        }
+    };
+    let points: usize = captures.scenes.iter().map(|s| s.points.len()).sum();
+    let events: u64 = captures.laser_events.iter().sum();
+    println!(
+        "{n_scenes} static captures simulated in {:.1} s: {points} lidar points, {events} laser-spot events",
+        t0.elapsed().as_secs_f64()
+    );
+    let truth = captures.t_cam_lidar;
+    let objective = match MutualInformation::new(captures.camera, captures.scenes) {
+        // Every pose is scored on the same points: one that leaves the image counts as
+        // "no events" rather than dropping out.
+        Ok(o) => MutualInformation {
+            outside_value: Some(0.0),
+            ..o
+        },
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(1);
+        }
+    };
+    let options = MiRefineOptions::default();
+    let run = |rot_deg: f64, trans_m: f64, n: usize, seed: u64, print: bool| {
+        let mut rng = SplitMix64(seed);
+        let mut ends = Vec::new();
+        let mut failed = 0;
+        let t = std::time::Instant::now();
+        for i in 0..n {
+            let s = start(&truth, &mut rng, rot_deg, trans_m);
+            let view = objective.restricted_to_view(&s, 0.3);
+            match refine_mi(&view, &s, &options) {
+                Ok(r) => {
+                    let (e0, e1) = (errors(&truth, &s), errors(&truth, &r.t_cam_lidar));
+                    if print {
+                        let mi = |t: &SE3| view.evaluate(t, false).map_or(f64::NAN, |e| e.mi);
+                        println!(
+                            "  start {i:>2}: {:>5.2}° {:>6.1} mm → {:.4}° {:>6.2} mm   MI start {:.4} end {:.4} truth {:.4}",
+                            e0.0,
+                            e0.1,
+                            e1.0,
+                            e1.1,
+                            mi(&s),
+                            r.mi,
+                            mi(&truth)
+                        );
+                    }
+                    ends.push(r.t_cam_lidar);
+                }
+                Err(e) => {
+                    failed += 1;
+                    if print {
+                        println!("  start {i:>2}: failed: {e}");
+                    }
+                }
+            }
+        }
+        (ends, failed, t.elapsed().as_secs_f64())
+    };
+    println!("restarts uniformly within ±5° and ±20 cm per axis:");
+    let (ends, failed, secs) = run(5.0, 0.2, n_starts, 7, true);
+    let errs: Vec<(f64, f64)> = ends.iter().map(|t| errors(&truth, t)).collect();
+    let converged = errs.iter().filter(|e| e.0 <= 0.1 && e.1 <= 5.0).count();
+    // Spread: std of the end poses about their mean, in the tangent space at the truth.
+    let xis: Vec<nalgebra::Vector6<f64>> = ends
+        .iter()
+        .map(|t| truth.inverse().compose(t).log())
+        .collect();
+    let n = xis.len().max(1) as f64;
+    let mean = xis.iter().fold(nalgebra::Vector6::zeros(), |a, x| a + x) / n;
+    let var = xis.iter().fold(nalgebra::Vector6::zeros(), |a, x| {
+        a + (x - mean).component_mul(&(x - mean))
+    }) / n;
+    let std_t = (var[0] + var[1] + var[2]).sqrt() * 1e3;
+    let std_r = (var[3] + var[4] + var[5]).sqrt().to_degrees();
+    let max_r = errs.iter().map(|e| e.0).fold(0.0, f64::max);
+    let max_t = errs.iter().map(|e| e.1).fold(0.0, f64::max);
+    println!("| quantity | measured | target |");
+    println!("|---|---|---|");
+    println!("| spread (std), translation | {std_t:.3} mm | ≤ 1 mm |");
+    println!("| spread (std), rotation | {std_r:.4}° | ≤ 0.02° |");
+    println!("| largest error, translation | {max_t:.3} mm | ≤ 5 mm |");
+    println!("| largest error, rotation | {max_r:.4}° | ≤ 0.1° |");
+    println!(
+        "| converged (≤ 0.1°, ≤ 5 mm) | {converged}/{} ({failed} failed) | |",
+        ends.len() + failed
+    );
+    println!(
+        "| time per restart | {:.2} s | |",
+        secs / (ends.len() + failed).max(1) as f64
+    );
+    if args.get(2) == Some(&0) {
+        return;
+    }
+    println!("basin of attraction (20 starts per row, uniform within ±r° and ±4r cm per axis):");
+    for r in [5.0, 7.5, 10.0, 15.0, 20.0] {
+        let (ends, failed, _) = run(r, 0.04 * r, 20, 11, false);
+        let ok = ends
+            .iter()
+            .filter(|t| {
+                let e = errors(&truth, t);
+                e.0 <= 0.1 && e.1 <= 5.0
+            })
+            .count();
+        println!(
+            "  ±{r:>4.1}°, ±{:>4.1} cm: {ok}/20 converged ({failed} failed)",
+            4.0 * r
+        );
+    }
+}
