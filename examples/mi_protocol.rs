@@ -64,17 +64,30 @@ fn main() {
     );
     let truth = captures.t_cam_lidar;
     let objective = match MutualInformation::new(captures.camera, captures.scenes) {
-        // Every pose is scored on the same points: one that leaves the image counts as
-        // "no events" rather than dropping out.
-        Ok(o) => MutualInformation {
-            outside_value: Some(0.0),
-            ..o
-        },
+        Ok(o) => o,
         Err(e) => {
             eprintln!("{e}");
             std::process::exit(1);
         }
     };
+    // The landscape around the truth: MI along each tangent axis (ρ in cm, φ in degrees).
+    let view = objective.restricted_to_view(&truth, -0.15);
+    for axis in 0..6 {
+        let unit = if axis < 3 { 0.01 } else { 1f64.to_radians() };
+        let mut line = format!(
+            "  MI along axis {axis} (-4..4 {}):",
+            if axis < 3 { "cm" } else { "°" }
+        );
+        for k in -4..=4 {
+            let mut xi = nalgebra::Vector6::zeros();
+            xi[axis] = k as f64 * unit;
+            let mi = view
+                .evaluate(&SE3::exp(&xi).compose(&truth), false)
+                .map_or(f64::NAN, |e| e.mi);
+            line += &format!(" {mi:.4}");
+        }
+        println!("{line}");
+    }
     let options = MiRefineOptions::default();
     let run = |rot_deg: f64, trans_m: f64, n: usize, seed: u64, print: bool| {
         let mut rng = SplitMix64(seed);
@@ -83,7 +96,9 @@ fn main() {
         let t = std::time::Instant::now();
         for i in 0..n {
             let s = start(&truth, &mut rng, rot_deg, trans_m);
-            let view = objective.restricted_to_view(&s, 0.3);
+            // Only points well inside the image at the start (the inner 70 %): they stay in
+            // view for every pose of the basin, so every pose is scored on the same points.
+            let view = objective.restricted_to_view(&s, -0.15);
             match refine_mi(&view, &s, &options) {
                 Ok(r) => {
                     let (e0, e1) = (errors(&truth, &s), errors(&truth, &r.t_cam_lidar));

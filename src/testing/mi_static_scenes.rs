@@ -202,3 +202,42 @@ fn count_map(counts: &[u32], w: usize, h: usize) -> GrayImage {
     }
     map
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::graph::factors::mutual_information::MutualInformation;
+
+    /// The simulated event-count maps line up with the lidar at the true extrinsic: MI over
+    /// two captures peaks there against ±1° about every axis and ±2 cm along every axis (a
+    /// projection-convention or frame error in the simulator or the objective breaks this).
+    #[test]
+    fn mi_of_simulated_static_captures_peaks_at_the_truth() {
+        let captures = static_captures(&StaticCaptureOptions {
+            scenes: 2,
+            sweeps: 2,
+            lidar: LidarPreset::ouster_os1(32, 512),
+            ..StaticCaptureOptions::default()
+        })
+        .unwrap();
+        assert!(captures.laser_events.iter().all(|&n| n > 1000));
+        let truth = captures.t_cam_lidar;
+        let objective = MutualInformation::new(captures.camera, captures.scenes)
+            .unwrap()
+            .restricted_to_view(&truth, -0.15);
+        let at_truth = objective.evaluate(&truth, false).unwrap().mi;
+        for axis in 0..6 {
+            let step = if axis < 3 { 0.02 } else { 1f64.to_radians() };
+            for sign in [-1.0, 1.0] {
+                let mut xi = nalgebra::Vector6::zeros();
+                xi[axis] = sign * step;
+                let moved = SE3::exp(&xi).compose(&truth);
+                let mi = objective.evaluate(&moved, false).unwrap().mi;
+                assert!(
+                    mi < 0.9 * at_truth,
+                    "axis {axis} {sign}: {mi} vs {at_truth} at the truth"
+                );
+            }
+        }
+    }
+}

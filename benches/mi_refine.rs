@@ -1,0 +1,50 @@
+//! Mutual-information refinement of `T_cam_lidar` over 30 simulated static captures of an
+//! Ouster OS1-128 (1024 columns, ≈ 100 000+ returns per revolution in the demo room) seen by a
+//! DAVIS346 event camera (L2E's setting; L2E reports ≈ 130 s for its optimisation). Two cases:
+//! - `evaluate_with_derivatives`: one MI evaluation with gradient and Hessian over all points
+//!   (the points outside the view are rejected at projection);
+//! - `refine_from_2deg_5cm`: the coarse-to-fine ascent of `refine_mi` from a start 2° and 5 cm
+//!   off, after `restricted_to_view` (the whole refinement, blurring included).
+//!
+//! Run: `CARGO_TARGET_DIR=/work/wt/release-target cargo bench --bench mi_refine`.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use rigcal::geometry::SE3;
+use rigcal::graph::factors::mutual_information::MutualInformation;
+use rigcal::init::mi_refine::{MiRefineOptions, refine_mi};
+use rigcal::sim::LidarPreset;
+use rigcal::testing::mi_static_scenes::{StaticCaptureOptions, static_captures};
+
+fn bench(c: &mut Criterion) {
+    let captures = static_captures(&StaticCaptureOptions {
+        scenes: 30,
+        sweeps: 1,
+        lidar: LidarPreset::ouster_os1(128, 1024),
+        ..StaticCaptureOptions::default()
+    })
+    .expect("the demo room simulates");
+    let points: usize = captures.scenes.iter().map(|s| s.points.len()).sum();
+    eprintln!(
+        "30 scenes, {points} lidar points ({} per scene)",
+        points / 30
+    );
+    let truth = captures.t_cam_lidar;
+    let objective =
+        MutualInformation::new(captures.camera, captures.scenes).expect("consistent scenes");
+    let start = SE3::from_xyz_rpy_deg([0.03, -0.03, 0.02], [1.2, -1.0, 1.1]).compose(&truth);
+    let mut group = c.benchmark_group("mi_refine");
+    group.sample_size(10);
+    group.bench_function("evaluate_with_derivatives", |b| {
+        b.iter(|| objective.evaluate(&start, true).expect("in view"))
+    });
+    group.bench_function("refine_from_2deg_5cm", |b| {
+        b.iter(|| {
+            let view = objective.restricted_to_view(&start, -0.15);
+            refine_mi(&view, &start, &MiRefineOptions::default()).expect("in view")
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
