@@ -70,23 +70,31 @@ fn main() {
             std::process::exit(1);
         }
     };
-    // The landscape around the truth: MI along each tangent axis (ρ in cm, φ in degrees).
-    let view = objective.restricted_to_view(&truth, -0.15);
-    for axis in 0..6 {
-        let unit = if axis < 3 { 0.01 } else { 1f64.to_radians() };
-        let mut line = format!(
-            "  MI along axis {axis} (-4..4 {}):",
-            if axis < 3 { "cm" } else { "°" }
-        );
-        for k in -4..=4 {
-            let mut xi = nalgebra::Vector6::zeros();
-            xi[axis] = k as f64 * unit;
-            let mi = view
-                .evaluate(&SE3::exp(&xi).compose(&truth), false)
-                .map_or(f64::NAN, |e| e.mi);
-            line += &format!(" {mi:.4}");
+    // The landscape around the truth: MI along each tangent axis, unblurred (steps of 1 cm
+    // and 0.4°) and at the coarsest blur of the refinement (8 px; steps of 5 cm and 2°).
+    for (blur, scale) in [(0.0, 1.0f64), (8.0, 5.0)] {
+        let mut view = objective.restricted_to_view(&truth, -0.15);
+        for s in &mut view.scenes {
+            s.map = s.map.gaussian_blur(blur);
         }
-        println!("{line}");
+        println!("  blur {blur} px, steps {scale} cm / {}°:", 0.4 * scale);
+        for axis in 0..6 {
+            let unit = if axis < 3 {
+                0.01 * scale
+            } else {
+                (0.4 * scale).to_radians()
+            };
+            let mut line = format!("    axis {axis}:");
+            for k in -4..=4 {
+                let mut xi = nalgebra::Vector6::zeros();
+                xi[axis] = k as f64 * unit;
+                let mi = view
+                    .evaluate(&SE3::exp(&xi).compose(&truth), false)
+                    .map_or(f64::NAN, |e| e.mi);
+                line += &format!(" {mi:.4}");
+            }
+            println!("{line}");
+        }
     }
     let options = MiRefineOptions::default();
     let run = |rot_deg: f64, trans_m: f64, n: usize, seed: u64, print: bool| {
