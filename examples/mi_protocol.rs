@@ -71,13 +71,13 @@ fn main() {
         }
     };
     // The landscape around the truth: MI along each tangent axis, unblurred (steps of 1 cm
-    // and 0.4°) and at the coarsest blur of the refinement (8 px; steps of 5 cm and 2°).
-    for (blur, scale) in [(0.0, 1.0f64), (8.0, 5.0)] {
+    // and 0.4°) and blurred by 2, 4 and 8 px (the refinement's levels; longer steps).
+    for (blur, scale) in [(0.0, 1.0f64), (2.0, 2.0), (4.0, 3.0), (8.0, 5.0)] {
         let mut view = objective.restricted_to_view(&truth, -0.15);
         for s in &mut view.scenes {
             s.map = s.map.gaussian_blur(blur);
         }
-        println!("  blur {blur} px, steps {scale} cm / {}°:", 0.4 * scale);
+        println!("  blur {blur} px, steps {scale} cm / {:.1}°:", 0.4 * scale);
         for axis in 0..6 {
             let unit = if axis < 3 {
                 0.01 * scale
