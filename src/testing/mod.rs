@@ -39,6 +39,7 @@ pub mod box_registration;
 pub mod line_ba;
 pub mod line_scene;
 pub mod line_matching;
+pub mod mi_static_scenes;
 pub mod opencalib;
 /// The generator of synthetic scenes (re-exported from [`crate::rng`]).
 pub use crate::rng;
