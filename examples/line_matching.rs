@@ -100,6 +100,10 @@ fn main() {
         inner_corners: [7, 5],
         square_m: 0.08,
     });
+    if std::env::args().nth(1).as_deref() == Some("sim") {
+        simulated_pipeline();
+        return;
+    }
     println!(
         "target        spur. occl. matched  correct   recall  rot50  rot95  tr50%  tr95%  ms/view"
     );
@@ -222,6 +226,20 @@ fn simulated_pipeline() {
             if deg < best_deg {
                 (best, best_deg) = (cand, deg);
             }
+        }
+        if std::env::var_os("VERBOSE").is_some() {
+            let scratch = rigcal::init::match_view(obs, &model, &k, None, &Default::default());
+            println!(
+                "window {}: {} lines, {} pairs, rms {:.2} px, rotation error {best_deg:.2}°; from scratch: {:?}",
+                wl.window,
+                obs.len(),
+                m.pairs.len(),
+                m.rms_px,
+                scratch
+                    .as_ref()
+                    .map(|s| (s.pairs.len(), s.rms_px))
+                    .map_err(|e| e.to_string())
+            );
         }
         rot.push(best_deg);
         trans.push(

@@ -299,11 +299,17 @@ impl View<'_> {
     }
 
     /// Every model segment projected under `pose` (`None` where it reaches behind the camera).
+    /// Lines hidden behind a solid target ([`TargetModel::line_faces`]) are `None` too.
     fn project_model(&self, pose: &SE3) -> Vec<Option<ImageSegment>> {
+        let eye = pose.inverse_act(&Vector3::zeros());
         self.model
             .lines
             .iter()
-            .map(|[a, b]| {
+            .enumerate()
+            .map(|(j, [a, b])| {
+                if !self.model.line_visible_from(j, &eye) {
+                    return None;
+                }
                 let p = self.project(&pose.act(a))?;
                 let q = self.project(&pose.act(b))?;
                 let l = Vector3::new(p.x, p.y, 1.0).cross(&Vector3::new(q.x, q.y, 1.0));
@@ -346,6 +352,7 @@ impl View<'_> {
     /// wholly in front of the camera. `segments` is scratch space.
     fn score_labelled(
         &self,
+        r: &Matrix3<f64>,
         rp: &[[Vector3<f64>; 2]],
         t: &Vector3<f64>,
         labels: &[Option<usize>],
@@ -353,7 +360,13 @@ impl View<'_> {
         segments: &mut Vec<Option<ImageSegment>>,
     ) -> Option<f64> {
         segments.clear();
-        for [a, b] in rp {
+        // the camera centre in the target frame, for the hidden-edge test
+        let eye_target = r.transpose() * (-t);
+        for (j, [a, b]) in rp.iter().enumerate() {
+            if !self.model.line_visible_from(j, &eye_target) {
+                segments.push(None);
+                continue;
+            }
             let (pa, pb) = (a + t, b + t);
             if pa.z <= 0.05 || pb.z <= 0.05 {
                 return None;
@@ -864,7 +877,8 @@ fn match_from_scratch(view: &View, opts: &MatchOptions) -> Result<Candidate, Mat
                         );
                         let t = a_inv * b;
                         hypotheses += 1;
-                        let Some(score) = view.score_labelled(&rp, &t, labels, opts, &mut segments)
+                        let Some(score) =
+                            view.score_labelled(r, &rp, &t, labels, opts, &mut segments)
                         else {
                             continue;
                         };

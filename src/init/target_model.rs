@@ -51,6 +51,11 @@ pub struct TargetModel {
     /// The rotations about the target origin that map the line set onto itself (the identity
     /// first). See [`ModelSymmetry`].
     pub symmetries: Vec<ModelSymmetry>,
+    /// For a solid target, the faces meeting at each line as `(outward unit normal n, offset
+    /// d)` with `nᵀp = d` on the face: the line can be seen only from an eye `e` (target
+    /// frame) with `nᵀe > d` for one of them — the other edges are behind the solid. Empty
+    /// lists (boards, line sets) mean visible from everywhere. A box's edge has two faces.
+    pub line_faces: Vec<Vec<(Vector3<f64>, f64)>>,
 }
 
 /// A rotation `S` about the target origin with `S · model = model` as a set of segments.
@@ -76,7 +81,27 @@ impl TargetModel {
         match shape {
             TargetShape::Box { size_m } => {
                 let edges = lidar::TargetShape::Box { size_m: *size_m }.edges();
-                TargetModel::from_lines(edges.into_iter().map(|(a, b)| [a, b]).collect(), false)
+                let mut model = TargetModel::from_lines(
+                    edges.into_iter().map(|(a, b)| [a, b]).collect(),
+                    false,
+                );
+                model.line_faces = model
+                    .lines
+                    .iter()
+                    .map(|[a, b]| {
+                        let mid = (a + b) * 0.5;
+                        (0..3)
+                            .filter(|&axis| {
+                                (mid[axis].abs() - 0.5 * size_m[axis]).abs()
+                                    <= 1e-9 * size_m[axis].max(1.0)
+                            })
+                            .map(|axis| {
+                                (Vector3::ith(axis, mid[axis].signum()), 0.5 * size_m[axis])
+                            })
+                            .collect()
+                    })
+                    .collect();
+                model
             }
             TargetShape::Checkerboard {
                 inner_corners,
@@ -130,12 +155,22 @@ impl TargetModel {
         // Stable sort: ties keep first-appearance order.
         groups.sort_by_key(|g| std::cmp::Reverse(g.lines.len()));
         let symmetries = symmetries(&lines);
+        let line_faces = vec![Vec::new(); lines.len()];
         TargetModel {
             lines,
             planar,
             direction_groups: groups,
             symmetries,
+            line_faces,
         }
+    }
+
+    /// Whether model line `j` can be seen from `eye` (target frame), see
+    /// [`TargetModel::line_faces`].
+    pub fn line_visible_from(&self, j: usize, eye: &Vector3<f64>) -> bool {
+        self.line_faces
+            .get(j)
+            .is_none_or(|faces| faces.is_empty() || faces.iter().any(|(n, d)| n.dot(eye) > *d))
     }
 
     /// The direction group of model line `j`, if it has one.
@@ -233,6 +268,16 @@ mod tests {
             }
         }
         assert!((m.radius_m() - (0.09f64 + 0.04 + 0.0225).sqrt()).abs() < 1e-12);
+        // every edge joins two faces; from a corner direction 9 edges show, 3 are hidden
+        assert!(m.line_faces.iter().all(|f| f.len() == 2));
+        let eye = Vector3::new(2.0, 1.5, 1.0);
+        let shown = (0..12).filter(|&j| m.line_visible_from(j, &eye)).count();
+        assert_eq!(shown, 9);
+        // face-on (eye on +x only): the 4 edges of the +x face and none behind it
+        let shown = (0..12)
+            .filter(|&j| m.line_visible_from(j, &Vector3::new(3.0, 0.0, 0.0)))
+            .count();
+        assert_eq!(shown, 4);
         // identity + three 180° turns; a cube would have 24
         assert_eq!(m.symmetries.len(), 4);
         assert_eq!(m.symmetries[0].rotation, Matrix3::identity());
@@ -264,6 +309,7 @@ mod tests {
         assert!((a.x + 0.225).abs() < 1e-12 && (b.x - 0.225).abs() < 1e-12);
         assert!(m.lines.iter().flatten().all(|p| p.z == 0.0));
         assert_eq!(m.symmetries.len(), 4);
+        assert!((0..14).all(|j| m.line_visible_from(j, &Vector3::new(0.0, 0.0, -1.0))));
     }
 
     #[test]

@@ -94,29 +94,6 @@ fn project(k: &Matrix3<f64>, p: &Vector3<f64>) -> Option<Vector2<f64>> {
     })
 }
 
-/// Whether model line `[a, b]` is on the silhouette or front of a convex, centred target seen
-/// from `eye` (target frame): some face through it faces the eye. A face through the line is
-/// found from the coordinates where the line sits at the target's extent.
-fn visible(model: &TargetModel, line: &[Vector3<f64>; 2], eye: &Vector3<f64>) -> bool {
-    if model.planar {
-        return true;
-    }
-    let extent = model
-        .lines
-        .iter()
-        .flatten()
-        .fold(Vector3::zeros(), |m: Vector3<f64>, p| m.sup(&p.abs()));
-    let mid = (line[0] + line[1]) * 0.5;
-    (0..3).any(|axis| {
-        let at = mid[axis];
-        if (at.abs() - extent[axis]).abs() > 1e-9 || extent[axis] <= 0.0 {
-            return false;
-        }
-        // face with outward normal sign(at)·e_axis at offset |at|
-        (eye[axis] - at) * at.signum() > 0.0
-    })
-}
-
 /// Clip segment `p–q` to the image (Liang–Barsky).
 fn clip(p: Vector2<f64>, q: Vector2<f64>) -> Option<(Vector2<f64>, Vector2<f64>)> {
     let d = q - p;
@@ -151,7 +128,7 @@ pub fn synthetic_view(model: &TargetModel, spec: &ViewSpec, rng: &mut SplitMix64
     let eye = pose.inverse_act(&Vector3::zeros());
     let mut lines: Vec<(usize, Vector2<f64>, Vector2<f64>)> = Vec::new();
     for (j, line) in model.lines.iter().enumerate() {
-        if !visible(model, line, &eye) {
+        if !model.line_visible_from(j, &eye) {
             continue;
         }
         let (Some(p), Some(q)) = (
