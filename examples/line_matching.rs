@@ -206,7 +206,20 @@ fn simulated_pipeline() {
     let (mut rot, mut trans) = (vec![], vec![]);
     for (wl, (obs, m)) in windows.iter().zip(observed.iter().zip(&matches)) {
         lines += obs.len();
-        let Some(m) = m else { continue };
+        let Some(m) = m else {
+            if std::env::var_os("VERBOSE").is_some() {
+                let scratch = rigcal::init::match_view(obs, &model, &k, None, &Default::default());
+                println!(
+                    "window {}: {} lines, unmatched: {}",
+                    wl.window,
+                    obs.len(),
+                    scratch
+                        .err()
+                        .map_or("matched alone".into(), |e| e.to_string())
+                );
+            }
+            continue;
+        };
         matched += 1;
         let t_s = wl.t_start_ns as f64 * 1e-9;
         let t_world_cam = rec.rig.pose(t_s) * cam.t_ref_cam;

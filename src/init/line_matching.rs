@@ -18,9 +18,13 @@
 //!    `v`). `(D_g, D_h) ↦ (v, w)` fixes `R`. Each `R` is scored by how many detections point at
 //!    one of its vanishing points `K R D_g` (angle at the segment midpoint within
 //!    [`MatchOptions::direction_tolerance_deg`], weighted by length), refined on those
-//!    detections by Gauss–Newton on `Σ (nᵀ R D_g)²`, and kept when among the
-//!    [`MatchOptions::rotations_kept`] best. Rotations that differ by a model symmetry
-//!    ([`TargetModel::symmetries`]) are one hypothesis.
+//!    detections by Gauss–Newton on `Σ (nᵀ R D_g)²`. Rotations pointing at the same vanishing
+//!    points form one *direction frame*; the [`MatchOptions::rotations_kept`] best frames are
+//!    kept, each with all its labellings (which model group is which vanishing point: six for a
+//!    box, two for a board) up to the model's symmetries ([`TargetModel::symmetries`]). The
+//!    score is one per detection, not per pixel of length: room and texture lines are often
+//!    long, and among many of them a wrong rotation can explain as many directions as the
+//!    true one — only the translation stage tells them apart, so many frames are kept.
 //! 2. **Translation.** For each kept `R`, three detections (not all of one group) and one model
 //!    line from each one's group give `t` from a 3×3 linear system (its matrix depends only on
 //!    the detections, so it is inverted once per triple and reused for every assignment).
@@ -28,7 +32,9 @@
 //!    model line `j` when both its endpoints lie within [`MatchOptions::ransac_px`] of the
 //!    projected line and it overlaps the projected segment (endpoints at most
 //!    [`MatchOptions::overlap_margin_px`] beyond it). Score: `Σ length · (1 − d²/τ²)` over
-//!    inliers (MSAC).
+//!    inliers (MSAC). Edges hidden behind a solid target ([`TargetModel::line_faces`]: a box
+//!    edge shows only when one of its two faces faces the camera) are not projected, so a pose
+//!    cannot claim detections with its back edges.
 //! 3. **Refinement.** The best hypotheses are refined by Gauss–Newton (Huber) on the
 //!    endpoint-to-projected-line distances of their inliers, re-associated with the final
 //!    tolerance [`MatchOptions::inlier_px`], refined again, and the best refined pose wins.
@@ -41,9 +47,10 @@
 //!
 //! **Bounded cost.** At most [`MatchOptions::max_rotation_samples`] rotation samples, each
 //! giving at most `4 · groups · (groups − 1)` rotations; at most
-//! [`MatchOptions::max_translation_samples`] triples for each of at most
-//! [`MatchOptions::rotations_kept`] rotations, each with at most `m³` assignments (`m` the
-//! largest direction group: 64 for a box, 512 for an 8-column board); at most
+//! [`MatchOptions::max_translation_samples`] triples for each labelling (at most 24) of each
+//! of at most [`MatchOptions::rotations_kept`] frames, each triple with at most `m³`
+//! assignments (`m` the largest direction group: 64 for a box, 512 for an 8-column board); at
+//! most
 //! [`MatchOptions::refine_candidates`] refinements of [`REFINE_ITERATIONS`] steps. Sampling
 //! uses a seeded [`SplitMix64`], so the result is deterministic.
 //!
@@ -95,39 +102,39 @@ impl ObservedLine {
     }
 }
 
-/// Options of [`match_view`] and [`match_windows`] (defaults in brackets).
+/// Options of [`match_view`] and [`match_windows`] (defaults in `[brackets]`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MatchOptions {
     /// Final inlier test: both endpoints of a detection within this distance of the projected
-    /// model line, pixels. [5.0: tolerates a 3 % focal error and uncorrected distortion of a
-    /// few pixels]
+    /// model line, pixels. \[5.0: tolerates a 3 % focal error and uncorrected distortion of a
+    /// few pixels\]
     pub inlier_px: f64,
-    /// The same test while scoring unrefined RANSAC hypotheses. [10.0]
+    /// The same test while scoring unrefined RANSAC hypotheses. \[10.0\]
     pub ransac_px: f64,
     /// How far a detection's endpoint may reach beyond the projected model segment, pixels.
-    /// [15.0]
+    /// \[15.0\]
     pub overlap_margin_px: f64,
     /// A detection points at a vanishing point when the angle between the segment and the
-    /// line from its midpoint to the vanishing point is below this, degrees. [3.0]
+    /// line from its midpoint to the vanishing point is below this, degrees. \[3.0\]
     pub direction_tolerance_deg: f64,
-    /// Shorter detections are ignored (their direction is too uncertain), pixels. [15.0]
+    /// Shorter detections are ignored (their direction is too uncertain), pixels. \[15.0\]
     pub min_length_px: f64,
-    /// Fewest inlier detections for a match. [5]
+    /// Fewest inlier detections for a match. \[5\]
     pub min_lines: usize,
-    /// Rotation samples (detection triples) drawn. [400]
+    /// Rotation samples (detection triples) drawn. \[400\]
     pub max_rotation_samples: usize,
     /// Direction frames (rotations up to relabelling the model's direction groups) kept for
     /// the translation stage; each is tried with every labelling (six for a box, two for a
-    /// board). [40: with a few true lines among spurious ones, wrong rotations often explain as
-    /// many directions as the true one; only the translation stage tells them apart]
+    /// board). \[40: with a few true lines among spurious ones, wrong rotations often explain as
+    /// many directions as the true one; only the translation stage tells them apart\]
     pub rotations_kept: usize,
-    /// Detection triples drawn per labelling in the translation stage. [8]
+    /// Detection triples drawn per labelling in the translation stage. \[12\]
     pub max_translation_samples: usize,
-    /// RANSAC hypotheses refined by Gauss–Newton. [4]
+    /// RANSAC hypotheses refined by Gauss–Newton. \[8\]
     pub refine_candidates: usize,
-    /// Association distance from a prior pose (the previous window's), pixels. [30.0]
+    /// Association distance from a prior pose (the previous window's), pixels. \[30.0\]
     pub prior_search_px: f64,
-    /// Seed of the deterministic sampler. [0x5EED]
+    /// Seed of the deterministic sampler. \[0x5EED\]
     pub seed: u64,
 }
 
@@ -970,12 +977,12 @@ fn insert_rotation(
     frames.truncate(cap);
 }
 
-/// Options of [`match_windows`] beyond the per-view ones (defaults in brackets).
+/// Options of [`match_windows`] beyond the per-view ones (defaults in `[brackets]`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SequenceOptions {
     /// Per-view matching.
     pub view: MatchOptions,
-    /// Windows tried from scratch (richest first) to seed the propagation. [3]
+    /// Windows tried from scratch (richest first) to seed the propagation. \[3\]
     pub max_seed_windows: usize,
 }
 

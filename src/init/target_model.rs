@@ -8,7 +8,7 @@
 //!   lidar agree on the target frame. Three direction groups of four lines.
 //! - **checkerboard**: the *inner* grid lines only. With `inner_corners = [c, r]` and square
 //!   side `s` the board has `(c+1) × (r+1)` squares; the frame is centred on the squared area
-//!   (as [`lidar::TargetShape::Board`](crate::lidar::TargetShape::Board)), x along the columns,
+//!   (as [`lidar::TargetShape::Board`]), x along the columns,
 //!   y along the rows, z the board normal. Each inner line (`c` lines along y at
 //!   `x = (i − (c−1)/2)·s`, `r` lines along x) runs over the whole squared area, and along its
 //!   full length the squares on either side have opposite colours, so it is a strong edge
