@@ -202,14 +202,17 @@ pub enum MatchError {
     SingularIntrinsics,
     /// No hypothesis explained enough detections.
     #[error(
-        "no target pose explains {needed} of the {usable} usable lines within {inlier_px} px \
-         (best: {best}, after {hypotheses} pose hypotheses)"
+        "no target pose explains {needed} of the {usable} usable lines in at least two \
+         directions within {inlier_px} px (best: {best} lines in {best_directions} \
+         direction(s), after {hypotheses} pose hypotheses)"
     )]
     NoConsistentPose {
         /// Usable detections.
         usable: usize,
         /// Inliers of the best pose.
         best: usize,
+        /// Model direction groups among those inliers (one: e.g. only parallel stripes).
+        best_directions: usize,
         /// [`MatchOptions::min_lines`].
         needed: usize,
         /// [`MatchOptions::inlier_px`].
@@ -919,7 +922,17 @@ fn match_from_scratch(view: &View, opts: &MatchOptions) -> Result<Candidate, Mat
         Some(c) if view.acceptable(&c, opts) => Ok(c),
         other => Err(MatchError::NoConsistentPose {
             usable,
-            best: other.map_or(0, |c| c.pairs.len()),
+            best: other.as_ref().map_or(0, |c| c.pairs.len()),
+            best_directions: other.as_ref().map_or(0, |c| {
+                let mut groups: Vec<Option<usize>> = c
+                    .pairs
+                    .iter()
+                    .map(|&(_, j, _)| view.model.group_of(j))
+                    .collect();
+                groups.sort();
+                groups.dedup();
+                groups.len()
+            }),
             needed,
             inlier_px: opts.inlier_px,
             hypotheses,
