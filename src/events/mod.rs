@@ -5,7 +5,7 @@
 //!
 //! ```text
 //! EventChunk ─► window ─► hot_pixels ─► time_scale (c_z from the events) ─► cloud (x, y, c_z·t)
-//!            ─► normals (kiddo k-NN, PCA) + denoise (radius outliers)
+//!            ─► normals (grid k-NN, PCA) + denoise (radius outliers)
 //!            ─► segmentation (region growing, normal merging) ─► plane_frame (2-D layout,
 //!               collinear pieces split at gaps) ─► backprojection (moving-line fit: line at
 //!               window start and end, endpoints, covariance) ─► line_merging (fragments)
@@ -26,6 +26,7 @@ pub mod detect_run;
 pub mod detected_line;
 pub mod error;
 pub mod extract;
+pub mod grid_knn;
 pub mod hot_pixels;
 pub mod line_detector;
 pub mod line_merging;

@@ -1,5 +1,5 @@
-//! Step B: k nearest neighbours (kiddo v6, immutable tree built once per window) and PCA
-//! normals.
+//! Step B: k nearest neighbours (exact, on the pixel grid of [`crate::events::grid_knn`]) and
+//! PCA normals.
 //!
 //! For each point `q` with neighbours `N(q)` (itself included), the covariance
 //! `Σ = 1/|N| Σ (p − p̄)(p − p̄)ᵀ` has eigenvalues `λ₀ ≤ λ₁ ≤ λ₂`; the eigenvector of `λ₀`
@@ -7,12 +7,10 @@
 //! plane-like the neighbourhood is. The 3×3 eigenproblem is solved in closed form (Smith's
 //! trigonometric method), which is several times faster than an iterative solver.
 
-use std::num::NonZeroUsize;
-
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
 use crate::events::denoise::is_noise;
+use crate::events::grid_knn::GridKnn;
 use crate::events::params::DenoiseParams;
 
 /// k-NN graph and local plane estimates of one cloud.
@@ -40,10 +38,11 @@ impl LocalPlanes {
 }
 
 /// Computes the k-NN graph (neighbours within `radius` only), normals, curvature and noise
-/// flags of `points`. Bounding the search radius prunes most of the k-d tree: beyond a few
-/// pixels a neighbour says nothing about the local plane anyway.
+/// flags of `points`. Bounding the search radius prunes most of the search: beyond a few
+/// pixels a neighbour says nothing about the local plane anyway. Neighbours are exact (ties by
+/// the smaller index), so the result does not depend on the thread count.
 ///
-/// Returns `None` when the cloud has fewer than 4 points or the tree cannot be built.
+/// Returns `None` when the cloud has fewer than 4 points or a coordinate is not finite.
 pub fn local_planes(
     points: &[[f32; 3]],
     k: usize,
@@ -54,9 +53,12 @@ pub fn local_planes(
     if points.len() < 4 {
         return None;
     }
-    let tree: ImmutableKdTree<f32, 3> = ImmutableKdTree::new_from_slice(points).ok()?;
+    let grid = GridKnn::new(points)?;
+    let offsets = grid.offsets(radius);
     let k = k.min(points.len() - 1);
-    let query_k = NonZeroUsize::new(k + 1)?;
+    if k == 0 {
+        return None;
+    }
     let n = points.len();
     let mut neighbours = vec![NO_NEIGHBOUR; n * k];
     let mut normals = vec![[0f32; 3]; n];
@@ -70,25 +72,18 @@ pub fn local_planes(
         .zip(noise.par_chunks_mut(BLOCK))
         .enumerate()
         .for_each(|(b, (((nb, nm), cv), ns))| {
-            let mut d2 = Vec::with_capacity(k + 1);
+            let mut d2 = Vec::with_capacity(k);
+            let mut found: Vec<(f32, u32)> = Vec::with_capacity(k + 1);
             for j in 0..nm.len() {
                 let i = b * BLOCK + j;
                 let q = points[i];
-                let found = tree
-                    .query(&q)
-                    .nearest_n::<SquaredEuclidean<f32>>(query_k)
-                    .within(r2)
-                    .execute();
+                grid.nearest(points, i, k, r2, &offsets, &mut found);
                 d2.clear();
                 let row = &mut nb[j * k..(j + 1) * k];
-                let mut m = 0;
-                for r in &found {
-                    if r.item as usize == i || m == k {
-                        continue;
-                    }
-                    row[m] = r.item;
-                    d2.push(r.distance);
-                    m += 1;
+                let m = found.len();
+                for (slot, &(d, item)) in row.iter_mut().zip(&found) {
+                    *slot = item;
+                    d2.push(d);
                 }
                 if let Some(dp) = denoise {
                     ns[j] = is_noise(&d2, dp);

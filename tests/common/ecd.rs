@@ -25,18 +25,9 @@ fn numbers(text: &str) -> Vec<f64> {
 
 pub fn load(name: &str) -> Option<Slice> {
     let dir = rigcal::testing::data_file(&format!("ecd_rotation_slices_tubrip/{name}"))?;
-    let ev = std::fs::read_to_string(dir.join("events.txt")).expect("events.txt");
-    let mut chunk = EventChunk::default();
-    for line in ev.lines() {
-        let f: Vec<&str> = line.split_whitespace().collect();
-        let t: f64 = f[0].parse().expect("t");
-        chunk.push(
-            f[1].parse().expect("x"),
-            f[2].parse().expect("y"),
-            (t * 1e9).round() as i64,
-            f[3] == "1",
-        );
-    }
+    let mut reader = rigcal::sources::ecd_text::EcdTextReader::open(dir.join("events.txt"))
+        .expect("reference data: events.txt opens");
+    let chunk = rigcal::sources::read_all(&mut reader).expect("reference data: events.txt parses");
     let c = numbers(&std::fs::read_to_string(dir.join("calib.txt")).expect("calib.txt"));
     let m = numbers(&std::fs::read_to_string(dir.join("motion.txt")).expect("motion.txt"));
     Some(Slice {

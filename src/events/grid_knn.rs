@@ -1,0 +1,272 @@
+//! Step B: exact k nearest neighbours within a radius for event clouds, on a pixel grid.
+//!
+//! Events sit on integer pixels, so a cloud `(x, y, c_z·t)` is a stack of short columns, one
+//! per pixel. Bucketing the points by cell (1 px by default) and sorting each cell by `z`
+//! gives a search that a general k-d tree cannot match here: cells are visited in order of
+//! their smallest possible distance to the query, within a cell points are scanned outwards in
+//! `z` from the query's `z`, and both loops stop as soon as nothing closer than the current
+//! k-th neighbour can follow. No allocation per query; each query touches a handful of cells.
+//!
+//! The result is exact and deterministic: the `k` points with the smallest squared distance,
+//! ties broken by the smaller index, whatever the visiting order. The cell size grows for
+//! clouds spread over a huge area, so the grid never has more than `max(4n, 2²⁰)` cells.
+
+/// A cloud bucketed by `(x, y)` cell, each cell sorted by `z`.
+pub struct GridKnn {
+    origin: [f32; 2],
+    cell: f32,
+    cols: usize,
+    rows: usize,
+    /// `start[c]..start[c + 1]` are cell `c`'s entries in `items` / `zs`.
+    start: Vec<u32>,
+    /// Point indices, by cell, then by `z`, then by index.
+    items: Vec<u32>,
+    /// `z` of `items`.
+    zs: Vec<f32>,
+}
+
+/// Largest cell offset visited, per axis, beyond which a cell is never searched (radius
+/// permitting): bounds the offset table.
+const MAX_REACH: i64 = 64;
+
+impl GridKnn {
+    /// Buckets `points`. `None` for an empty cloud or non-finite coordinates.
+    pub fn new(points: &[[f32; 3]]) -> Option<Self> {
+        let n = points.len();
+        if n == 0 || n >= u32::MAX as usize {
+            return None;
+        }
+        let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+        for p in points {
+            if !(p[0].is_finite() && p[1].is_finite() && p[2].is_finite()) {
+                return None;
+            }
+            for a in 0..2 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        let max_cells = (4 * n).max(1 << 20) as f64;
+        let area = ((hi[0] - lo[0]) as f64 + 1.0) * ((hi[1] - lo[1]) as f64 + 1.0);
+        let cell = (area / max_cells).sqrt().max(1.0) as f32;
+        let cols = ((hi[0] - lo[0]) / cell) as usize + 1;
+        let rows = ((hi[1] - lo[1]) / cell) as usize + 1;
+        let mut g = GridKnn {
+            origin: lo,
+            cell,
+            cols,
+            rows,
+            start: vec![0; cols * rows + 1],
+            items: Vec::with_capacity(n),
+            zs: Vec::with_capacity(n),
+        };
+        let cells: Vec<u32> = points.iter().map(|p| g.cell_of(p) as u32).collect();
+        for &c in &cells {
+            g.start[c as usize + 1] += 1;
+        }
+        for c in 0..cols * rows {
+            g.start[c + 1] += g.start[c];
+        }
+        let mut fill = g.start.clone();
+        g.items.resize(n, 0);
+        for (i, &c) in cells.iter().enumerate() {
+            g.items[fill[c as usize] as usize] = i as u32;
+            fill[c as usize] += 1;
+        }
+        for c in 0..cols * rows {
+            let r = g.start[c] as usize..g.start[c + 1] as usize;
+            if r.len() > 1 {
+                g.items[r].sort_unstable_by(|&a, &b| {
+                    points[a as usize][2]
+                        .total_cmp(&points[b as usize][2])
+                        .then(a.cmp(&b))
+                });
+            }
+        }
+        g.zs = g.items.iter().map(|&i| points[i as usize][2]).collect();
+        Some(g)
+    }
+
+    fn cell_xy(&self, p: &[f32; 3]) -> (usize, usize) {
+        let cx = (((p[0] - self.origin[0]) / self.cell) as usize).min(self.cols - 1);
+        let cy = (((p[1] - self.origin[1]) / self.cell) as usize).min(self.rows - 1);
+        (cx, cy)
+    }
+
+    fn cell_of(&self, p: &[f32; 3]) -> usize {
+        let (cx, cy) = self.cell_xy(p);
+        cy * self.cols + cx
+    }
+
+    /// Cell offsets `(dx, dy)` reachable within `radius`, with the smallest squared distance
+    /// from any point of the centre cell to any point of that cell, sorted by it (then by
+    /// offset, for determinism).
+    pub fn offsets(&self, radius: f64) -> Vec<(f32, i32, i32)> {
+        let reach = ((radius / self.cell as f64).ceil() as i64 + 1).min(MAX_REACH);
+        let mut v = Vec::new();
+        for dy in -reach..=reach {
+            for dx in -reach..=reach {
+                let gap = |d: i64| (d.abs() - 1).max(0) as f64 * self.cell as f64;
+                let lb = gap(dx).powi(2) + gap(dy).powi(2);
+                if lb <= radius * radius {
+                    v.push((lb as f32, dx as i32, dy as i32));
+                }
+            }
+        }
+        v.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        v
+    }
+
+    /// The (at most) `k` nearest neighbours of point `i` (itself excluded) within squared
+    /// radius `r2`, as `(squared distance, index)` sorted ascending (ties by index), into
+    /// `out` (cleared first). `offsets` comes from [`GridKnn::offsets`] for the same radius.
+    pub fn nearest(
+        &self,
+        points: &[[f32; 3]],
+        i: usize,
+        k: usize,
+        r2: f32,
+        offsets: &[(f32, i32, i32)],
+        out: &mut Vec<(f32, u32)>,
+    ) {
+        out.clear();
+        if k == 0 {
+            return;
+        }
+        let q = points[i];
+        let (cx, cy) = self.cell_xy(&q);
+        let worst = |out: &Vec<(f32, u32)>| {
+            if out.len() == k { out[k - 1].0 } else { r2 }
+        };
+        for &(lb, dx, dy) in offsets {
+            if lb > worst(out) {
+                break;
+            }
+            let (x, y) = (cx as i64 + dx as i64, cy as i64 + dy as i64);
+            if x < 0 || y < 0 || x >= self.cols as i64 || y >= self.rows as i64 {
+                continue;
+            }
+            let c = y as usize * self.cols + x as usize;
+            let (a, b) = (self.start[c] as usize, self.start[c + 1] as usize);
+            if a == b {
+                continue;
+            }
+            let zs = &self.zs[a..b];
+            let pos = zs.partition_point(|&z| z < q[2]);
+            // Outwards in z from the query: below (lo) and above (hi).
+            let (mut lo, mut hi) = (pos, pos);
+            loop {
+                let dz_lo = if lo > 0 {
+                    q[2] - zs[lo - 1]
+                } else {
+                    f32::INFINITY
+                };
+                let dz_hi = if hi < zs.len() {
+                    zs[hi] - q[2]
+                } else {
+                    f32::INFINITY
+                };
+                let (dz, j) = if dz_lo <= dz_hi {
+                    if lo == 0 {
+                        break;
+                    }
+                    lo -= 1;
+                    (dz_lo, lo)
+                } else {
+                    hi += 1;
+                    (dz_hi, hi - 1)
+                };
+                if lb + dz * dz > worst(out) {
+                    break;
+                }
+                let item = self.items[a + j];
+                if item as usize == i {
+                    continue;
+                }
+                let p = points[item as usize];
+                let d = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
+                let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                if d2 > r2 {
+                    continue;
+                }
+                let key = (d2, item);
+                if out.len() == k {
+                    let last = out[k - 1];
+                    if (key.0, key.1) >= (last.0, last.1) {
+                        continue;
+                    }
+                    out.pop();
+                }
+                let at = out.partition_point(|e| (e.0, e.1) < (key.0, key.1));
+                out.insert(at, key);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Brute force: the k smallest (d², index) within r², self excluded.
+    fn brute(points: &[[f32; 3]], i: usize, k: usize, r2: f32) -> Vec<(f32, u32)> {
+        let q = points[i];
+        let mut v: Vec<(f32, u32)> = points
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != i)
+            .map(|(j, p)| {
+                let d = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
+                (d[0] * d[0] + d[1] * d[1] + d[2] * d[2], j as u32)
+            })
+            .filter(|e| e.0 <= r2)
+            .collect();
+        v.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        v.truncate(k);
+        v
+    }
+
+    #[test]
+    fn matches_brute_force_on_events_and_on_off_grid_points() {
+        let mut s = 12345u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 40) as f32 / (1u64 << 24) as f32
+        };
+        // Integer pixels with duplicates (events), and arbitrary reals (negative too).
+        let events: Vec<[f32; 3]> = (0..3000)
+            .map(|_| {
+                [
+                    (rnd() * 40.0).floor(),
+                    (rnd() * 30.0).floor(),
+                    rnd() * 20.0 - 10.0,
+                ]
+            })
+            .collect();
+        let reals: Vec<[f32; 3]> = (0..2000)
+            .map(|_| [rnd() * 300.0 - 150.0, rnd() * 7.0, rnd() * 3.0])
+            .collect();
+        let mut out = Vec::new();
+        for (pts, k, r) in [(&events, 16, 5.0), (&events, 5, 1.5), (&reals, 12, 30.0)] {
+            let g = GridKnn::new(pts).expect("finite cloud");
+            let offs = g.offsets(r);
+            for i in (0..pts.len()).step_by(7) {
+                g.nearest(pts, i, k, (r * r) as f32, &offs, &mut out);
+                assert_eq!(out, brute(pts, i, k, (r * r) as f32), "point {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn one_pixel_stack_is_searched_in_bounded_steps() {
+        let pts: Vec<[f32; 3]> = (0..100_000).map(|i| [3.0, 4.0, i as f32 * 1e-4]).collect();
+        let g = GridKnn::new(&pts).expect("finite cloud");
+        let offs = g.offsets(5.0);
+        let mut out = Vec::new();
+        g.nearest(&pts, 50_000, 4, 25.0, &offs, &mut out);
+        assert_eq!(out, brute(&pts, 50_000, 4, 25.0));
+        assert!(GridKnn::new(&[[f32::NAN, 0.0, 0.0]]).is_none());
+    }
+}
