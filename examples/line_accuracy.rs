@@ -7,8 +7,9 @@
 //! 1. Synthetic EVK4 windows (translating polygons, tests/common generator) at the default
 //!    noise and at 3× it, over 10 seeds: recall and precision for edges ≥ 50 px, RMS
 //!    perpendicular distance at mid-window, worst angle error, duplicate detections.
-//! 2. Real ECD rotation slices: end line vs start line moved by K·R·K⁻¹, per slice.
-//! 3. Throughput of one dense 50 ms EVK4 window (≈ 580 k events) on one thread.
+//! 2. Simulator recordings (`tests/common/sim_lines.rs`): default and 3× noise.
+//! 3. Real ECD rotation slices: end line vs start line moved by K·R·K⁻¹, per slice.
+//! 4. Throughput of one dense 50 ms EVK4 window (≈ 580 k events) on one thread.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -91,6 +92,38 @@ fn main() {
     println!(" noise | recall   | precision   | RMS px    | max angle° | extra lines");
     for level in [1.0, 3.0] {
         synthetic(level);
+    }
+    println!();
+    println!(
+        "Simulator (rigcal::sim): EVK4 + radtan lens, box target, 50 ms windows every 0.1 s \
+         over 0.3-1.7 s; undistorted lines vs pinhole-projected box edges at mid-window"
+    );
+    println!(" noise | recall (edges >= 50 px) | precision | RMS px | max angle°");
+    let sim = common::sim_lines::setup();
+    for level in [1.0, 3.0] {
+        let mut total = common::sim_lines::SimScore::default();
+        for i in 0..15u64 {
+            let t0 = 0.3 + 0.1 * i as f64;
+            total.add(&common::sim_lines::score_window(
+                &sim,
+                level,
+                i,
+                t0,
+                t0 + 0.05,
+                50.0,
+            ));
+        }
+        println!(
+            " {level:>4}x | {:>3}/{:<3} = {:.3}       | {:>3}/{:<3} = {:.3} | {:.3}  | {:.3}",
+            total.matched_edges,
+            total.edges,
+            total.recall(),
+            total.correct,
+            total.detections,
+            total.precision(),
+            total.rms_px(),
+            total.worst_angle_deg
+        );
     }
     println!();
     println!("ECD rotation slices (real DAVIS240C): end line vs rotated start line");

@@ -4,6 +4,7 @@
 #![allow(dead_code)]
 
 pub mod ecd;
+pub mod sim_lines;
 
 use rigcal::sources::EventChunk;
 
