@@ -1,6 +1,6 @@
 //! Step A: the spatio-temporal cloud `(x, y, c_z·(t − t_ref))` of one window.
 //!
-//! Coordinates are `f32` for the k-d tree (enough: sub-millipixel at 32 k px) and relative to
+//! Coordinates are `f32` for the neighbour search (enough: sub-millipixel at 32 k px) and relative to
 //! a reference time near the window's middle, so `c_z·t` stays small.
 
 /// Points of one window and the chunk index each came from, in a spatially coherent order
@@ -38,7 +38,7 @@ impl SpacetimeCloud {
             event_index.push(i as u32);
         }
         // Spatially coherent order (16×16-pixel tiles, then time): consecutive k-NN queries then
-        // visit the same part of the k-d tree, which is markedly faster than time order.
+        // visit the same grid cells (see events::grid_knn), which is faster than time order.
         let mut order: Vec<u32> = (0..points.len() as u32).collect();
         let key = |i: u32| {
             let e = event_index[i as usize] as usize;
