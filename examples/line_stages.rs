@@ -1,5 +1,5 @@
 //! Where the time of line extraction goes: each stage of one dense 50 ms EVK4 window
-//! (≈ 500 k events, tests/common generator) timed on one thread, then the whole
+//! (≈ 500 k events, tests/common generator) timed on one thread (thread CPU time), then the whole
 //! `detect_lines`. The stages are the library's own functions called in the order
 //! `detect_lines` calls them (see `rigcal::events` module docs).
 //!
@@ -10,15 +10,22 @@
 #[path = "../tests/common/mod.rs"]
 mod common;
 
-use std::time::Instant;
-
 use rigcal::events::cloud::SpacetimeCloud;
+use rigcal::events::grid_knn::GridKnn;
 use rigcal::events::hot_pixels::PixelCounts;
 use rigcal::events::normals::local_planes;
 use rigcal::events::segmentation::segment_planes;
 use rigcal::events::time_scale::median_normal_speed;
 use rigcal::events::window::Window;
 use rigcal::events::{LineParams, detect_lines};
+
+/// CPU time of the calling thread (ns), from `/proc/thread-self/schedstat`; 0 when unavailable.
+fn thread_cpu_ns() -> u64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse().ok())
+        .unwrap_or(0)
+}
 
 fn main() {
     let chunk = common::generate(
@@ -38,11 +45,12 @@ fn main() {
     pool.install(|| {
         let n = chunk.len();
         let (xs, ys, ts) = (&chunk.x, &chunk.y, &chunk.t_ns);
-        let mut t = Instant::now();
+        // Thread CPU time (not wall time): robust to other load on the machine.
+        let mut t = thread_cpu_ns();
         let mut lap = |name: &str| {
-            let dt = t.elapsed().as_secs_f64();
-            println!("{name:<28} {:>8.1} ms", dt * 1e3);
-            t = Instant::now();
+            let now = thread_cpu_ns();
+            println!("{name:<28} {:>8.1} ms CPU", (now - t) as f64 * 1e-6);
+            t = now;
         };
         let counts = PixelCounts::new(1280, 720, xs, ys);
         let hot = counts.hot_threshold(params.hot_pixel_factor, params.hot_pixel_min_events);
@@ -56,6 +64,25 @@ fn main() {
         lap("time scale");
         let cloud = SpacetimeCloud::new(xs, ys, ts, keep.iter().copied(), 25_000_000, cz);
         lap("cloud");
+        let grid = GridKnn::new(&cloud.points).expect("finite cloud");
+        let offsets = grid.offsets(params.neighbour_radius_px);
+        lap("grid");
+        let r2 = (params.neighbour_radius_px * params.neighbour_radius_px) as f32;
+        let mut found = Vec::new();
+        let mut total = 0usize;
+        for i in 0..cloud.points.len() {
+            grid.nearest(
+                &cloud.points,
+                i,
+                params.k_neighbours,
+                r2,
+                &offsets,
+                &mut found,
+            );
+            total += found.len();
+        }
+        lap("k-NN queries alone");
+        println!("{:.1} neighbours per event", total as f64 / n as f64);
         let lp = local_planes(
             &cloud.points,
             params.k_neighbours,
@@ -75,15 +102,15 @@ fn main() {
         let mut best = f64::INFINITY;
         let mut lines = 0;
         for _ in 0..3 {
-            let t = Instant::now();
+            let t = thread_cpu_ns();
             lines = detect_lines(&chunk, &w, 0, &params)
                 .expect("detect")
                 .lines
                 .len();
-            best = best.min(t.elapsed().as_secs_f64());
+            best = best.min((thread_cpu_ns() - t) as f64 * 1e-9);
         }
         println!(
-            "detect_lines (best of 3)      {:>8.1} ms, {lines} lines, {:.2} M events/s",
+            "detect_lines (best of 3)     {:>8.1} ms CPU, {lines} lines, {:.2} M events/s",
             best * 1e3,
             n as f64 / best * 1e-6
         );
