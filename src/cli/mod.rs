@@ -7,6 +7,7 @@ mod diff;
 mod export;
 mod inspect;
 mod plan;
+mod report;
 mod simulate;
 
 use std::path::PathBuf;
@@ -100,6 +101,21 @@ enum Command {
     /// and an Ouster OS1-64 sweeping in front of a box target). Exit codes: 0 written, 1
     /// invalid rig file or one that cannot be simulated, 2 usage or I/O error.
     Simulate(simulate::SimulateArgs),
+    /// Render a calibration as one self-contained HTML file with SVG plots.
+    ///
+    /// Every parameter ± sigma, uncertainty bars, the extrinsics, warnings, provenance and the
+    /// stored residual statistics (inline CSS and SVG, no JavaScript, nothing fetched).
+    /// Residual histograms, image coverage and reprojection overlays need the solve's
+    /// per-residual data (`rigcal solve --report`). Exit codes: 0 written, 1 invalid or
+    /// unreadable calib file, 2 usage error or the report cannot be written (including --out
+    /// naming the calib file itself).
+    Report {
+        /// The calibrated rig file (`<stem>.calib.toml`).
+        calib: PathBuf,
+        /// Output HTML file [default: `<stem>.report.html` beside CALIB].
+        #[arg(long, short)]
+        out: Option<PathBuf>,
+    },
 }
 
 /// Parses the command line and runs the command.
@@ -126,5 +142,6 @@ pub fn run() -> ExitCode {
             git,
         } => diff::run(&files, fail_above_sigma, json, git),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Report { calib, out } => report::run(&calib, out.as_ref()),
     }
 }

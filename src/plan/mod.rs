@@ -305,7 +305,7 @@ impl Plan {
                     l.name
                 ));
             }
-            if target_based && !shape.as_ref().is_some_and(|s| has_faces(s)) {
+            if target_based && !shape.as_ref().is_some_and(has_faces) {
                 problems.push(format!(
                     "lidar `{}`: `planes`/`edges` need a solid target (box or checkerboard)",
                     l.name

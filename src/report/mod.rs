@@ -1,10 +1,11 @@
 //! Outputs: the calibrated rig file, exports to other tools (Kalibr, OpenCV, ROS), diffs
-//! between calibrations. This module formats estimates; it never changes them.
+//! between calibrations, the HTML report. This module formats estimates; it never changes them.
 
 pub mod atomic_write;
 pub mod calib_file;
 pub mod diff;
 pub mod export;
+pub mod html;
 pub mod named_values;
 pub mod number_format;
 

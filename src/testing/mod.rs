@@ -42,3 +42,4 @@ pub mod opencalib;
 /// The generator of synthetic scenes (re-exported from [`crate::rng`]).
 pub use crate::rng;
 pub mod sample_calib;
+pub mod well_formed_html;
