@@ -4,14 +4,15 @@
 
 use super::markup::{escape, significant};
 
-const WIDTH: f64 = 560.0;
+const WIDTH: f64 = 540.0;
 const ROW: f64 = 22.0;
 const LABEL: f64 = 90.0;
 const VALUE: f64 = 90.0;
 const TOP: f64 = 22.0;
 
 /// Horizontal bars of `bars` (`(label, σ)`), scaled to the largest, titled `title (unit)`.
-/// Non-finite σ are drawn as empty rows marked `n/a`; `None` when `bars` is empty.
+/// Non-finite σ are drawn as empty rows marked `n/a`; `None` when `bars` is empty. With unit
+/// `unitless` the values are printed bare.
 pub fn bar_chart_svg(title: &str, unit: &str, bars: &[(String, f64)]) -> Option<String> {
     if bars.is_empty() {
         return None;
@@ -47,7 +48,11 @@ pub fn bar_chart_svg(title: &str, unit: &str, bars: &[(String, f64)]) -> Option<
                 y + 3.0,
                 ROW - 6.0
             ));
-            format!("{} {}", significant(*sigma, 2), unit)
+            if unit == "unitless" {
+                significant(*sigma, 2)
+            } else {
+                format!("{} {}", significant(*sigma, 2), unit)
+            }
         } else {
             "n/a".to_string()
         };

@@ -1,7 +1,7 @@
 //! A residual histogram as inline SVG: bin counts as bars, the RMS and median marked, the axes
 //! labelled with their unit. Used for camera line residuals (px) and lidar residuals (m).
 
-use super::markup::{escape, significant};
+use super::markup::{escape, significant, trimmed};
 
 /// Plot width and height in CSS pixels.
 const WIDTH: f64 = 560.0;
@@ -9,7 +9,7 @@ const HEIGHT: f64 = 220.0;
 /// Margins: left (count labels), right, top, bottom (value labels).
 const LEFT: f64 = 48.0;
 const RIGHT: f64 = 12.0;
-const TOP: f64 = 14.0;
+const TOP: f64 = 30.0;
 const BOTTOM: f64 = 40.0;
 
 /// Summary numbers of a set of residuals.
@@ -94,14 +94,25 @@ pub fn histogram_svg(values: &[f64], unit: &str, label: &str) -> Option<String> 
             escape(unit),
         ));
     }
-    for (name, v, class) in [("median", s.median, "median"), ("RMS", s.rms, "rms")] {
+    // Labels above the frame, one row each (median, then RMS), left of their line when the
+    // text would run past the plot's right edge.
+    for (row, (name, v, class)) in [("median", s.median, "median"), ("RMS", s.rms, "rms")]
+        .into_iter()
+        .enumerate()
+    {
         if v >= lo && v <= hi {
             let x = x_of(v);
+            let (tx, anchor) = if x > WIDTH - 90.0 {
+                (x - 3.0, "end")
+            } else {
+                (x + 3.0, "start")
+            };
+            let y = 11.0 + 12.0 * row as f64;
             svg.push_str(&format!(
-                "<line class=\"{class}\" x1=\"{x:.2}\" y1=\"{TOP}\" x2=\"{x:.2}\" y2=\"{:.2}\"/>\n<text class=\"{class}\" x=\"{:.2}\" y=\"{:.2}\">{name}</text>\n",
+                "<line class=\"{class}\" x1=\"{x:.2}\" y1=\"{:.2}\" x2=\"{x:.2}\" y2=\"{:.2}\"/>\n<text class=\"{class}\" x=\"{tx:.2}\" y=\"{y:.2}\" text-anchor=\"{anchor}\">{name} {}</text>\n",
+                y - 9.0,
                 TOP + ph,
-                x + 3.0,
-                TOP + 12.0 + if class == "rms" { 14.0 } else { 0.0 },
+                significant(v, 3),
             ));
         }
     }
@@ -111,7 +122,7 @@ pub fn histogram_svg(values: &[f64], unit: &str, label: &str) -> Option<String> 
             "<text x=\"{:.2}\" y=\"{:.2}\" text-anchor=\"{anchor}\">{}</text>\n",
             x_of(v),
             base + 15.0,
-            significant(v, 3)
+            trimmed(v, 3)
         ));
     }
     svg.push_str(&format!(
@@ -123,7 +134,7 @@ pub fn histogram_svg(values: &[f64], unit: &str, label: &str) -> Option<String> 
     svg.push_str(&format!(
         "<text x=\"{:.2}\" y=\"{:.2}\" text-anchor=\"end\">{top}</text>\n<text x=\"{:.2}\" y=\"{base:.2}\" text-anchor=\"end\">0</text>\n",
         LEFT - 4.0,
-        TOP + 10.0,
+        TOP + 9.0,
         LEFT - 4.0,
     ));
     svg.push_str("</svg>\n");

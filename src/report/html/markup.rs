@@ -63,6 +63,15 @@ pub fn full(x: f64) -> String {
     }
 }
 
+/// [`significant`] without trailing zeros after the decimal point (`-90`, `0.3`, `1.5e-7`).
+pub fn trimmed(x: f64, digits: usize) -> String {
+    let s = significant(x, digits);
+    if s.contains('e') || !s.contains('.') {
+        return s;
+    }
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
 /// `x` with the decimals that show `sigma` to two significant digits; returns the value and
 /// σ as text (`("1650.21", "0.21")`). A zero or non-finite σ gives the value in [`full`] and σ
 /// as [`significant`] prints it.
@@ -110,6 +119,9 @@ mod tests {
         assert_eq!(significant(-1e-20, 3), "-1.00e-20");
         assert_eq!(significant(f64::NAN, 3), "NaN");
         assert_eq!(full(1650.2134567891234), "1650.213457");
+        assert_eq!(trimmed(-90.0000001, 7), "-90");
+        assert_eq!(trimmed(0.30000, 7), "0.3");
+        assert_eq!(trimmed(1200.0, 2), "1200");
         assert_eq!(full(-3.3e-7), "-3.300000000e-7");
     }
 

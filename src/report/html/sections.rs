@@ -6,7 +6,7 @@ use std::collections::HashSet;
 use super::bar_chart_svg::bar_chart_svg;
 use super::coverage_svg::{coverage, coverage_svg};
 use super::histogram_svg::{histogram_svg, summarize};
-use super::markup::{escape, full, significant, slug, value_and_sigma};
+use super::markup::{escape, full, significant, slug, trimmed, value_and_sigma};
 use super::overlay_svg::overlay_svg;
 use super::report_data::{CameraReportData, ReportData};
 use crate::report::calib_file::{
@@ -450,7 +450,7 @@ fn extrinsics_table<'a>(
     rows: impl Iterator<Item = (&'a str, &'a str, &'a Extrinsic)>,
 ) {
     s.push_str(&format!(
-        "<table id=\"{id}\">\n<tr><th>sensor</th><th>kind</th><th>x (m)</th><th>y (m)</th><th>z (m)</th><th>roll (deg)</th><th>pitch (deg)</th><th>yaw (deg)</th><th>σ rotation x, y, z (deg)</th><th>quaternion x, y, z, w</th></tr>\n"
+        "<div class=\"scroll\"><table id=\"{id}\">\n<tr><th>sensor</th><th>kind</th><th>x (m)</th><th>y (m)</th><th>z (m)</th><th>roll (deg)</th><th>pitch (deg)</th><th>yaw (deg)</th><th>σ rotation x, y, z (deg)</th><th>quaternion x, y, z, w</th></tr>\n"
     ));
     for (name, kind, e) in rows {
         s.push_str(&format!(
@@ -468,18 +468,18 @@ fn extrinsics_table<'a>(
             s.push_str(&format!("<td class=\"num\">{cell}</td>"));
         }
         for v in e.rpy_deg {
-            s.push_str(&format!("<td class=\"num\">{}</td>", significant(v, 7)));
+            s.push_str(&format!("<td class=\"num\">{}</td>", trimmed(v, 7)));
         }
         let sr = match e.sigma_rot_deg {
             Some(sr) => sr.map(|v| significant(v, 2)).join(", "),
             None => "—".to_string(),
         };
         s.push_str(&format!(
-            "<td class=\"num\">{sr}</td><td class=\"num\">{}</td></tr>\n",
-            e.quaternion_xyzw.map(|v| significant(v, 8)).join(", ")
+            "<td class=\"num wrap\">{sr}</td><td class=\"num wrap\">{}</td></tr>\n",
+            e.quaternion_xyzw.map(|v| trimmed(v, 7)).join(", ")
         ));
     }
-    s.push_str("</table>\n");
+    s.push_str("</table></div>\n");
 }
 
 fn residual_stats_table(s: &mut String, stats: &[ResidualStats], sensor: &str) {
