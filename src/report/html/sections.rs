@@ -14,9 +14,8 @@ use crate::report::calib_file::{
 };
 use crate::report::named_values::NamedValues;
 
-/// What a section says when its data is not in the calib file.
-pub const NEEDS_SOLVE_REPORT: &str =
-    "not stored in the calib file: render the report with `rigcal solve --report` to include it";
+/// What a section says when its data is not in the calib file (HTML).
+pub const NEEDS_SOLVE_REPORT: &str = "not stored in the calib file: render the report with <code>rigcal solve --report</code> to include it";
 
 /// The header: title, contents, provenance, warnings and the solver's summary.
 pub fn header(data: &ReportData) -> String {
