@@ -47,9 +47,4 @@ pub fn launch_xml(calib: &CalibFile) -> Result<String, ExportError> {
     Ok(out)
 }
 
-fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
+use crate::report::html::markup::escape as xml_escape;
