@@ -175,14 +175,23 @@ fn wrong_names_and_an_empty_span_are_clear_errors() {
 }
 
 #[test]
-fn a_simulate_source_is_refused_with_a_reason() {
-    let o = detect(&[concat!(
+fn a_simulate_source_that_cannot_be_simulated_says_why() {
+    // the davis346 demo rig without its [simulation] table: nothing to simulate from
+    let text_rig = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/rigs/davis346-box.toml"
-    )]);
+    ))
+    .expect("the davis346 rig");
+    let cut = text_rig
+        .find("\n[simulation]")
+        .expect("the rig has a [simulation] table");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rig = dir.path().join("davis.toml");
+    std::fs::write(&rig, &text_rig[..cut]).expect("write the rig");
+    let o = detect(&[rig.to_str().expect("utf-8 path")]);
     let t = text(&o);
     assert_eq!(o.status.code(), Some(1), "{t}");
-    assert!(t.contains("`davis` has a `simulate` source"), "{t}");
+    assert!(t.contains("davis") && t.contains("simulat"), "{t}");
 }
 
 #[test]

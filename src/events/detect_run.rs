@@ -93,15 +93,15 @@ pub enum DetectError {
         /// The last event read, when any.
         last_ns: Option<i64>,
     },
-    /// The sensor's source is `simulate`, which `detect` cannot read yet.
-    #[error(
-        "{rig}: `{sensor}` has a `simulate` source; `rigcal detect` reads recorded events only for now: run `rigcal simulate` and point `source` at the .raw it writes"
-    )]
+    /// The sensor's source is `simulate` and the simulator could not provide its recording.
+    #[error("{rig}: `{sensor}` has a `simulate` source, but its recording is unavailable: {why}")]
     SimulatedSource {
         /// The rig file.
         rig: PathBuf,
         /// The sensor.
         sensor: String,
+        /// Why.
+        why: String,
     },
     /// The recording could not be read.
     #[error(transparent)]
@@ -292,10 +292,28 @@ fn open(loaded: &LoadedRig, cam: &EventCamera) -> Result<Box<dyn EventStream>, D
             &loaded.resolve(path.as_str()),
             topic.map(|t| t.as_str()),
         )?),
+        // the simulator's cached recording (simulated now when missing), as its `.raw`
+        Some(SourceKind::Simulate(_)) => {
+            let fail = |why: String| DetectError::SimulatedSource {
+                rig: loaded.path.clone(),
+                sensor: cam.name.as_str().to_string(),
+                why,
+            };
+            let files = crate::sim::cache::simulated_recording(&loaded.rig, &loaded.path, &|m| {
+                eprintln!("{m}")
+            })
+            .map_err(|e| fail(e.to_string()))?;
+            let raw = files
+                .sensors
+                .get(cam.name.as_str())
+                .ok_or_else(|| fail("the simulator wrote no events for it".into()))?;
+            Ok(crate::sources::open_event_file(raw)?)
+        }
         // `kind()` is `None` only for an invalid source, which loading rejects.
-        Some(SourceKind::Simulate(_)) | None => Err(DetectError::SimulatedSource {
+        None => Err(DetectError::SimulatedSource {
             rig: loaded.path.clone(),
             sensor: cam.name.as_str().to_string(),
+            why: "no source".into(),
         }),
     }
 }

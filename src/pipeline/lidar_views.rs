@@ -98,7 +98,7 @@ pub fn lidar_target_views(
             }
             let mut pts = Vec::new();
             let mut pt_times = Vec::new();
-            for i in 0..cloud.len() {
+            for (i, &t) in times.iter().enumerate().take(cloud.len()) {
                 let p = Vector3::new(cloud.x[i], cloud.y[i], cloud.z[i]);
                 let r = p.norm();
                 if !(r.is_finite() && r >= opts.min_range_m && r <= opts.max_range_m) {
@@ -113,7 +113,7 @@ pub fn lidar_target_views(
                     continue;
                 }
                 pts.push(p);
-                pt_times.push(times[i]);
+                pt_times.push(t);
             }
             let (_, segments) = segment_planes(
                 &pts,

@@ -429,8 +429,7 @@ fn prior_poses(plan: &Plan, first: &CameraStage, cam: &str) -> Option<BTreeMap<u
         if c.is_reference {
             return Some(SE3::IDENTITY);
         }
-        c.extrinsic_guess
-            .map(|(x, r)| SE3::from_xyz_rpy_deg(x, r))
+        c.extrinsic_guess.map(|(x, r)| SE3::from_xyz_rpy_deg(x, r))
     };
     let t_cam_first = guess(cam)?.inverse().compose(&guess(&first.name)?);
     Some(

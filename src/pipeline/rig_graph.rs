@@ -127,6 +127,9 @@ pub struct GraphSolution {
     pub plane_abs_m: Vec<f64>,
 }
 
+/// A built problem with, per line and plane observation, its residual block (if added).
+type BuiltProblem = (Problem, Vec<Option<usize>>, Vec<Option<usize>>);
+
 const POSE_NAMES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
 
 impl RigGraph {
@@ -146,7 +149,7 @@ impl RigGraph {
         &self,
         skip_lines: &[bool],
         skip_planes: &[bool],
-    ) -> Result<(Problem, Vec<Option<usize>>, Vec<Option<usize>>), PipelineError> {
+    ) -> Result<BuiltProblem, PipelineError> {
         let err = |e: &dyn std::fmt::Display| PipelineError::Solve(e.to_string());
         // a view enters only with enough observations to fix its pose: 4 lines, or 3 lines
         // and lidar points (points on the one or two faces a lidar sees do not fix all six
@@ -228,7 +231,7 @@ impl RigGraph {
                 continue;
             }
             line_block[i] = Some(
-                p.add_factor(Box::new(f), px.clone(), loss.clone())
+                p.add_factor(Box::new(f), px.clone(), loss)
                     .map_err(|e| err(&e))?,
             );
         }
@@ -246,7 +249,7 @@ impl RigGraph {
                 continue;
             };
             plane_block[i] = Some(
-                p.add_factor(Box::new(f), m.clone(), loss.clone())
+                p.add_factor(Box::new(f), m.clone(), loss)
                     .map_err(|e| err(&e))?,
             );
         }

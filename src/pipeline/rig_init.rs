@@ -138,7 +138,10 @@ pub fn face_plane_for(
     candidate_planes(shape)
         .into_iter()
         .map(|pl| {
-            let m = pts.iter().map(|q| (pl.normal.dot(q) + pl.d).abs()).sum::<f64>()
+            let m = pts
+                .iter()
+                .map(|q| (pl.normal.dot(q) + pl.d).abs())
+                .sum::<f64>()
                 / pts.len().max(1) as f64;
             (m, pl)
         })
@@ -308,9 +311,7 @@ pub fn initialise_rig(
                 out.certificates.push((l.name.clone(), cert));
                 t_anchor.insert(l.name.clone(), t_anchor_lidar);
             }
-            Some(Err(e)) => {
-                incomplete.push(format!("lidar `{}`: SDP initialisation: {e}", l.name))
-            }
+            Some(Err(e)) => incomplete.push(format!("lidar `{}`: SDP initialisation: {e}", l.name)),
         }
     }
     // into the reference frame

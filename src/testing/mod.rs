@@ -37,8 +37,8 @@ pub fn data_file(rel: &str) -> Option<PathBuf> {
 
 pub mod box_registration;
 pub mod line_ba;
-pub mod line_scene;
 pub mod line_matching;
+pub mod line_scene;
 pub mod mi_static_scenes;
 pub mod opencalib;
 /// The generator of synthetic scenes (re-exported from [`crate::rng`]).
