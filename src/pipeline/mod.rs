@@ -183,7 +183,7 @@ pub fn calibrate(
         return Err(PipelineError::NothingEstimated(incomplete));
     };
     let model = TargetModel::from_shape(&shape);
-    let symmetries = symmetry::line_symmetries(&model.lines, 1e-6);
+    let symmetries = symmetry::model_symmetries(&model);
 
     // 2. lidar target views per capture
     let mut lidar_views: BTreeMap<(usize, usize), Vec<LidarTargetView>> = BTreeMap::new();

@@ -11,38 +11,18 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::geometry::{SE3, SO3};
+use crate::init::target_model::TargetModel;
 
-/// The proper rotations among the 24 signed axis permutations that map every model line
-/// (as an unordered pair of endpoints) onto a model line, within `tol` metres. Always holds
-/// the identity first.
-pub fn line_symmetries(lines: &[[Vector3<f64>; 2]], tol: f64) -> Vec<SE3> {
+/// The target model's symmetries (`init::TargetModel::symmetries`) as poses, the identity
+/// first (index 0 means "as matched").
+pub fn model_symmetries(model: &TargetModel) -> Vec<SE3> {
     let mut out = vec![SE3::IDENTITY];
-    for perm in [
-        [0, 1, 2],
-        [0, 2, 1],
-        [1, 0, 2],
-        [1, 2, 0],
-        [2, 0, 1],
-        [2, 1, 0],
-    ] {
-        for signs in 0..8u32 {
-            let mut m = Matrix3::<f64>::zeros();
-            for (row, &col) in perm.iter().enumerate() {
-                m[(row, col)] = if signs & (1 << row) != 0 { -1.0 } else { 1.0 };
-            }
-            if (m.determinant() - 1.0).abs() > 1e-9 || m == Matrix3::identity() {
-                continue;
-            }
-            let maps = lines.iter().all(|[a, b]| {
-                let (ma, mb) = (m * a, m * b);
-                lines.iter().any(|[c, d]| {
-                    ((ma - c).norm() < tol && (mb - d).norm() < tol)
-                        || ((ma - d).norm() < tol && (mb - c).norm() < tol)
-                })
-            });
-            if maps && let Some(r) = SO3::from_matrix(&m) {
-                out.push(SE3::from_parts(r, Vector3::zeros()));
-            }
+    for s in &model.symmetries {
+        if (s.rotation - Matrix3::identity()).norm() < 1e-9 {
+            continue;
+        }
+        if let Some(r) = SO3::from_matrix(&s.rotation) {
+            out.push(SE3::from_parts(r, Vector3::zeros()));
         }
     }
     out
@@ -70,40 +50,34 @@ pub fn pose_distance(a: &SE3, b: &SE3, scale_m: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn box_edges(size: [f64; 3]) -> Vec<[Vector3<f64>; 2]> {
-        crate::lidar::target_faces::TargetShape::Box { size_m: size }
-            .edges()
-            .into_iter()
-            .map(|(a, b)| [a, b])
-            .collect()
-    }
+    use crate::config::TargetShape;
 
     #[test]
-    fn a_box_with_distinct_sides_has_four_symmetries_a_cube_twenty_four() {
-        assert_eq!(line_symmetries(&box_edges([0.6, 0.4, 0.3]), 1e-6).len(), 4);
-        assert_eq!(line_symmetries(&box_edges([0.5, 0.5, 0.5]), 1e-6).len(), 24);
-        assert_eq!(line_symmetries(&box_edges([0.5, 0.5, 0.3]), 1e-6).len(), 8);
-        // an asymmetric line set has only the identity
-        let lines = vec![
-            [Vector3::zeros(), Vector3::new(1.0, 0.0, 0.0)],
-            [Vector3::zeros(), Vector3::new(0.0, 2.0, 0.0)],
-        ];
-        assert_eq!(line_symmetries(&lines, 1e-6).len(), 1);
+    fn a_box_with_distinct_sides_has_four_symmetries_identity_first() {
+        let model = TargetModel::from_shape(&TargetShape::Box {
+            size_m: [0.6, 0.4, 0.3],
+        });
+        let syms = model_symmetries(&model);
+        assert_eq!(syms.len(), 4);
+        assert_eq!(syms[0], SE3::IDENTITY);
     }
 
     #[test]
     fn mapped_lines_are_the_images_under_the_inverse_symmetry() {
-        let lines = box_edges([0.6, 0.4, 0.3]);
-        for s in line_symmetries(&lines, 1e-6) {
+        let model = TargetModel::from_shape(&TargetShape::Box {
+            size_m: [0.6, 0.4, 0.3],
+        });
+        let lines = &model.lines;
+        for s in model_symmetries(&model) {
             let mut seen = vec![false; lines.len()];
             for j in 0..lines.len() {
-                let k = map_line(&lines, &s, j, 1e-6).expect("a symmetry maps lines to lines");
+                let k = map_line(lines, &s, j, 1e-6).expect("a symmetry maps lines to lines");
                 let back = s.act(&lines[k][0]);
                 assert!((back - lines[j][0]).norm() < 1e-9 || (back - lines[j][1]).norm() < 1e-9);
                 seen[k] = true;
             }
             assert!(seen.iter().all(|&b| b), "a permutation of the lines");
         }
+        assert!(pose_distance(&SE3::IDENTITY, &SE3::IDENTITY, 1.0) < 1e-12);
     }
 }

@@ -741,7 +741,7 @@ mod tests {
     fn box_target_is_centred_with_its_12_edges_the_model_lines() {
         let rec = recording_from_rig(&load(DEMO).rig).expect("the demo rig simulates");
         let t = rec.scene.target_motion.pose(0.0);
-        assert!(close(&t, [2.5, 0.0, -0.4], [0.0, 0.0, 30.0]));
+        assert!(close(&t, [2.0, 0.0, -0.15], [0.0, 0.0, 30.0]));
         // T_ref_target(t) from the truth: at rest at the start and end, moving in the sweep.
         let truth = rec.truth();
         assert_eq!(truth.t_ref_target(0.0), t);
@@ -856,9 +856,14 @@ mod tests {
             hit.distance
         );
         assert!(hit.point.z > -1.5 + 0.5);
-        // The box is seen from the reference: its −x face at 2.5 − 0.3 m (± the yaw).
-        let front = posed.cast(&Point3::origin(), &Vector3::new(2.5, 0.0, -0.4), 0.0, 100.0);
-        assert!(front.is_some_and(|h| h.distance < 2.6 && h.distance > 2.0));
+        // The box is seen from the reference: its −x face at 2.0 − 0.3 m (± the yaw).
+        let front = posed.cast(
+            &Point3::origin(),
+            &Vector3::new(2.0, 0.0, -0.15),
+            0.0,
+            100.0,
+        );
+        assert!(front.is_some_and(|h| h.distance < 2.0 && h.distance > 1.6));
     }
 
     #[test]
