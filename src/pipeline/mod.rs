@@ -33,7 +33,7 @@ use nalgebra::DVector;
 
 use crate::config::{CaptureUse, LoadedRig, TargetShape as ConfigShape};
 use crate::geometry::SE3;
-use crate::geometry::camera::{CameraModel, CameraModelKind};
+use crate::geometry::camera::CameraModelKind;
 use crate::init::target_model::TargetModel;
 use crate::lidar::target_faces::TargetShape as LidarShape;
 use crate::plan::Plan;
@@ -309,7 +309,6 @@ pub fn calibrate(
         &plan,
         &stages,
         &symmetries,
-        &model,
         &lidar_views,
         &view_lidar,
         lidar_shape(&shape).as_ref(),
@@ -707,7 +706,6 @@ fn camera_stage(
             Some((o.view, j, o.points.clone()))
         })
         .collect();
-    let _ = guess_camera.params();
     Ok(CameraStage {
         name: cam.name.clone(),
         kind: cam.model,

@@ -19,7 +19,6 @@ use super::lidar_views::LidarTargetView;
 use super::rig_graph::{PlaneObs, RigGraph};
 use super::symmetry::pose_distance;
 use crate::geometry::{SE3, SO3};
-use crate::init::target_model::TargetModel;
 use crate::init::{PoseTerms, solve_pose_sdp};
 use crate::lidar::target_faces::TargetShape as LidarShape;
 use crate::plan::Plan;
@@ -184,7 +183,6 @@ pub fn initialise_rig(
     plan: &Plan,
     stages: &[CameraStage],
     symmetries: &[SE3],
-    _model: &TargetModel,
     lidar_views: &BTreeMap<(usize, usize), Vec<LidarTargetView>>,
     view_lidar: &BTreeMap<u32, (usize, usize, usize)>,
     shape: Option<&LidarShape>,
