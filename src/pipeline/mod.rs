@@ -423,14 +423,10 @@ pub fn calibrate(
 /// `T_cam_target` per view of `first`'s views moved into camera `cam` by the extrinsic
 /// guesses (`None` when either guess is missing).
 fn prior_poses(plan: &Plan, first: &CameraStage, cam: &str) -> Option<BTreeMap<u32, SE3>> {
-    let guess = |name: &str| -> Option<SE3> {
-        let c = plan.cameras.iter().find(|c| c.name == name)?;
-        if c.is_reference {
-            return Some(SE3::IDENTITY);
-        }
-        c.extrinsic_guess.map(|(x, r)| SE3::from_xyz_rpy_deg(x, r))
-    };
-    let t_cam_first = guess(cam)?.inverse().compose(&guess(&first.name)?);
+    let t_cam_first = plan
+        .guessed_pose(cam)?
+        .inverse()
+        .compose(&plan.guessed_pose(&first.name)?);
     Some(
         first
             .poses
@@ -488,13 +484,7 @@ pub fn solver_options(rig: &crate::config::RigFile) -> SolverOptions {
 /// Crop cones for a lidar's scans: one per paired camera with an extrinsic guess, the
 /// camera's field of view plus 10°, in the lidar frame.
 fn view_cones(plan: &Plan, lidar: &crate::plan::LidarPlan) -> Vec<ViewCone> {
-    let to_se3 = |g: Option<([f64; 3], [f64; 3])>| g.map(|(x, r)| SE3::from_xyz_rpy_deg(x, r));
-    let t_ref_lidar = if lidar.is_reference {
-        Some(SE3::IDENTITY)
-    } else {
-        to_se3(lidar.extrinsic_guess)
-    };
-    let Some(t_ref_lidar) = t_ref_lidar else {
+    let Some(t_ref_lidar) = plan.guessed_pose(&lidar.name) else {
         return Vec::new();
     };
     let mut cones = Vec::new();
@@ -503,11 +493,7 @@ fn view_cones(plan: &Plan, lidar: &crate::plan::LidarPlan) -> Vec<ViewCone> {
         .iter()
         .filter(|c| lidar.cameras.contains(&c.name))
     {
-        let t_ref_cam = if c.is_reference {
-            Some(SE3::IDENTITY)
-        } else {
-            to_se3(c.extrinsic_guess)
-        };
+        let t_ref_cam = plan.guessed_pose(&c.name);
         let (Some(t_ref_cam), Some(f)) = (t_ref_cam, c.guess[0].or(c.guess[1])) else {
             return Vec::new(); // one camera without a guess: no crop at all
         };

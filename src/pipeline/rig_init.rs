@@ -196,23 +196,7 @@ pub fn initialise_rig(
     else {
         return out;
     };
-    let guess = |name: &str| -> Option<SE3> {
-        if name == plan.reference {
-            return Some(SE3::IDENTITY);
-        }
-        let g = plan
-            .cameras
-            .iter()
-            .find(|c| c.name == name)
-            .and_then(|c| c.extrinsic_guess)
-            .or_else(|| {
-                plan.lidars
-                    .iter()
-                    .find(|l| l.name == name)
-                    .and_then(|l| l.extrinsic_guess)
-            })?;
-        Some(SE3::from_xyz_rpy_deg(g.0, g.1))
-    };
+    let guess = |name: &str| plan.guessed_pose(name);
     // cameras relative to the anchor
     let mut t_anchor: BTreeMap<String, SE3> = BTreeMap::new();
     t_anchor.insert(anchor.name.clone(), SE3::IDENTITY);

@@ -434,6 +434,26 @@ impl Plan {
         }
     }
 
+    /// The rig file's guess of `T_reference_sensor` for `sensor`: the identity for the
+    /// reference, `None` when the rig file gives no guess (or names no such sensor).
+    pub fn guessed_pose(&self, sensor: &str) -> Option<crate::geometry::SE3> {
+        if sensor == self.reference {
+            return Some(crate::geometry::SE3::IDENTITY);
+        }
+        let (xyz, rpy) = self
+            .cameras
+            .iter()
+            .find(|c| c.name == sensor)
+            .and_then(|c| c.extrinsic_guess)
+            .or_else(|| {
+                self.lidars
+                    .iter()
+                    .find(|l| l.name == sensor)
+                    .and_then(|l| l.extrinsic_guess)
+            })?;
+        Some(crate::geometry::SE3::from_xyz_rpy_deg(xyz, rpy))
+    }
+
     /// The plan as text for people (what `rigcal plan` prints).
     pub fn to_text(&self) -> String {
         use std::fmt::Write;
