@@ -1,6 +1,7 @@
 //! The common "messages by topic" interface of ROS 2 bags (MCAP and rosbag2 sqlite3), and the
 //! typed readers on top of it: event topics (`EventPacket`, `dvs_msgs/EventArray`) as
-//! [`EventChunk`]s and point-cloud topics (`PointCloud2`) as [`PointCloud`]s.
+//! [`EventChunk`]s, point-cloud topics (`PointCloud2`) as [`PointCloud`]s and image topics
+//! (`sensor_msgs/msg/Image`) as [`ImageMessage`]s.
 //!
 //! A bag is opened with [`open_bag`] from a `.mcap` file, a `.db3` file, or a rosbag2 folder
 //! (its `metadata.yaml` names the storage files; without it the single `.mcap`/`.db3` inside
@@ -17,6 +18,7 @@ use super::event_packet::{
     EVENT_PACKET_TYPE, EventPacket, EventPacketDecoder, decode_event_packet,
 };
 use super::events::EventChunk;
+use super::image_msg::{IMAGE_TYPE, ImageMessage, decode_image};
 use super::pointcloud::PointCloud;
 use super::pointcloud2::{POINTCLOUD2_TYPE, decode_pointcloud2};
 
@@ -307,5 +309,26 @@ pub fn for_each_pointcloud(
     bag.for_each_message(topic, &mut |m: BagMessage<'_>| {
         let c = decode_pointcloud2(m.data).map_err(|e| message_error(&path, topic, m.index, e))?;
         f(m.index, c)
+    })
+}
+
+/// Decodes a `sensor_msgs/msg/Image` topic message by message: `f(index, image)` with the
+/// image borrowing the message's bytes (convert with [`ImageMessage::to_gray`]).
+pub fn for_each_image(
+    bag: &mut dyn Bag,
+    topic: &str,
+    f: &mut dyn FnMut(u64, &ImageMessage<'_>) -> Result<ControlFlow<()>, SourceError>,
+) -> Result<(), SourceError> {
+    let ty = bag.topic(topic)?.message_type.clone();
+    let path = bag.path().to_path_buf();
+    if ty != IMAGE_TYPE {
+        return Err(SourceError::Unsupported {
+            path,
+            what: format!("topic `{topic}` has type {ty}; image topics must be {IMAGE_TYPE}"),
+        });
+    }
+    bag.for_each_message(topic, &mut |m: BagMessage<'_>| {
+        let img = decode_image(m.data).map_err(|e| message_error(&path, topic, m.index, e))?;
+        f(m.index, &img)
     })
 }

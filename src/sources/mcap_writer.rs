@@ -1,5 +1,6 @@
 //! MCAP writer for ROS 2 recordings (`ros2` profile, CDR messages, `ros2msg` schemas) with
-//! `event_camera_msgs/msg/EventPacket` and `sensor_msgs/msg/PointCloud2` channels, zstd
+//! `event_camera_msgs/msg/EventPacket`, `sensor_msgs/msg/PointCloud2` and
+//! `sensor_msgs/msg/Image` channels, zstd
 //! chunks and a full summary section (statistics, chunk and message indexes), through the
 //! `mcap` crate's `Writer`. The simulator writes its recordings with it; `rigcal inspect` and
 //! the bag readers read them back like any ROS 2 bag.
@@ -14,6 +15,7 @@ use super::error::SourceError;
 use super::event_packet::{
     EVENT_PACKET_MSG_DEFINITION, EVENT_PACKET_TYPE, EventPacket, encode_event_packet,
 };
+use super::image_msg::{IMAGE_MSG_DEFINITION, IMAGE_TYPE, ImageMessage, encode_image};
 use super::pointcloud::PointCloud;
 use super::pointcloud2::{
     POINTCLOUD2_MSG_DEFINITION, POINTCLOUD2_TYPE, encode_pointcloud2_with_header,
@@ -34,6 +36,7 @@ pub struct McapBagWriter<W: Write + Seek> {
     sequence: BTreeMap<ChannelId, u32>,
     event_schema: Option<u16>,
     cloud_schema: Option<u16>,
+    image_schema: Option<u16>,
 }
 
 impl McapBagWriter<BufWriter<File>> {
@@ -69,6 +72,7 @@ impl<W: Write + Seek> McapBagWriter<W> {
             sequence: BTreeMap::new(),
             event_schema: None,
             cloud_schema: None,
+            image_schema: None,
         })
     }
 
@@ -118,6 +122,32 @@ impl<W: Write + Seek> McapBagWriter<W> {
             }
         };
         self.channel(topic, schema)
+    }
+
+    /// Adds a `sensor_msgs/msg/Image` channel on `topic`.
+    pub fn add_image_channel(&mut self, topic: &str) -> Result<ChannelId, SourceError> {
+        let schema = match self.image_schema {
+            Some(s) => s,
+            None => {
+                let s = self
+                    .inner
+                    .add_schema(IMAGE_TYPE, "ros2msg", IMAGE_MSG_DEFINITION.as_bytes())
+                    .map_err(|e| mcap_err(&self.path, e))?;
+                self.image_schema = Some(s);
+                s
+            }
+        };
+        self.channel(topic, schema)
+    }
+
+    /// Writes an image. Its `header.stamp_ns` is used as the log time.
+    pub fn write_image(
+        &mut self,
+        channel: ChannelId,
+        image: &ImageMessage<'_>,
+    ) -> Result<(), SourceError> {
+        let log = image.header.stamp_ns.max(0) as u64;
+        self.write_raw(channel, log, &encode_image(image))
     }
 
     /// Writes one already-serialised CDR message. `log_time_ns` is the recording time (what
@@ -223,5 +253,55 @@ mod tests {
         })
         .expect("read");
         assert_eq!(got, payloads);
+    }
+
+    #[test]
+    fn images_round_trip_next_to_other_channels() {
+        use crate::sources::bag::for_each_image;
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("img.mcap");
+        let mut w = McapBagWriter::create(&path).expect("create");
+        let cam = w.add_image_channel("/cam/image").expect("channel");
+        let other = w.add_image_channel("/other/image").expect("channel");
+        let frames: Vec<Vec<u8>> = (0..3u8)
+            .map(|k| (0..6u8).map(|v| v * 40 + k).collect())
+            .collect();
+        for (k, px) in frames.iter().enumerate() {
+            for ch in [cam, other] {
+                let img = ImageMessage {
+                    header: RosHeader {
+                        stamp_ns: 100_000_000 * k as i64,
+                        frame_id: "cam".into(),
+                    },
+                    height: 2,
+                    width: 3,
+                    encoding: "mono8",
+                    is_bigendian: false,
+                    step: 3,
+                    data: px,
+                };
+                w.write_image(ch, &img).expect("write");
+            }
+        }
+        w.finish().expect("finish");
+        let mut bag = crate::sources::bag::open_bag(&path).expect("open");
+        assert_eq!(bag.topics()[0].message_type, "sensor_msgs/msg/Image");
+        let mut got = Vec::new();
+        for_each_image(bag.as_mut(), "/cam/image", &mut |i, m| {
+            got.push((i, m.header.stamp_ns, m.data.to_vec()));
+            Ok(ControlFlow::Continue(()))
+        })
+        .expect("read");
+        let want: Vec<_> = frames
+            .iter()
+            .enumerate()
+            .map(|(k, px)| (k as u64, 100_000_000 * k as i64, px.clone()))
+            .collect();
+        assert_eq!(got, want);
+        let e = for_each_image(bag.as_mut(), "/nope", &mut |_, _| {
+            Ok(ControlFlow::Continue(()))
+        })
+        .expect_err("no such topic");
+        assert!(e.to_string().contains("/cam/image"), "{e}");
     }
 }

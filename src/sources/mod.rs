@@ -1,5 +1,6 @@
 //! Sensor data sources: streaming decoders and encoders for event streams (EVT3, EVT2, DAT,
-//! AEDAT4, ECD text, ROS 2 EventPacket) and point clouds (PCD, PLY, KITTI, PointCloud2).
+//! AEDAT4, ECD text, ROS 2 EventPacket), point clouds (PCD, PLY, KITTI, PointCloud2) and
+//! images (PNG, JPEG, `sensor_msgs/msg/Image`, image folders).
 //! Decoders never trust their input: every length is checked before it sizes an allocation,
 //! and every error names the file and the byte offset. This module knows nothing of calibration.
 
@@ -18,9 +19,11 @@ pub mod evt2;
 pub mod evt3;
 pub mod evt3_writer;
 pub mod image_file;
+pub mod image_msg; // sensor_msgs/msg/Image encode/decode, grey conversion
+pub mod image_sequence; // a frame camera's image folder: files in name order, stamps from names
 pub mod kitti_bin; // KITTI Velodyne .bin scans
 pub mod mcap_bag; // MCAP reader: summary + index, streaming otherwise
-pub mod mcap_writer; // MCAP writer: EventPacket + PointCloud2 channels, zstd chunks, summary
+pub mod mcap_writer; // MCAP writer: EventPacket, PointCloud2, Image channels, zstd chunks, summary
 pub mod pcd; // PCD reader: ascii, binary, binary_compressed (LZF)
 pub mod pcd_writer; // PCD binary writer
 pub mod ply; // PLY: ascii, binary little/big endian
