@@ -4,8 +4,9 @@
 //! `[simulation]` table says (`sim::recording_from_rig`); `--duration-s` and `--seed`
 //! override the table's values. Without a rig file the built-in demo rig is simulated
 //! (`sim::Recording::demo`: stereo EVK4-sized event cameras and an Ouster OS1-64 in the demo
-//! room). Output: EVT3 `.raw` per event camera and a PCD folder per lidar, or with `--mcap`
-//! one `recording.mcap`; plus `truth.toml` and `truth.calib.toml`.
+//! room). Output: EVT3 `.raw` per event camera, a PNG folder per frame camera and a PCD folder
+//! per lidar, or with `--mcap` one `recording.mcap` (EventPacket, Image, PointCloud2 topics);
+//! plus `truth.toml` and `truth.calib.toml`.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -21,8 +22,8 @@ pub struct SimulateArgs {
     /// Output directory (created if missing).
     #[arg(long, short)]
     pub out: PathBuf,
-    /// Write one MCAP bag (EventPacket evt3 per event camera, PointCloud2 per lidar) instead
-    /// of .raw and PCD files.
+    /// Write one MCAP bag (EventPacket evt3 per event camera, Image mono8 per frame camera,
+    /// PointCloud2 per lidar) instead of .raw, PNG and PCD files.
     #[arg(long)]
     pub mcap: bool,
     /// Recording length in seconds (default: the rig's `simulation.duration_s`; 10 for the
@@ -109,17 +110,19 @@ fn print_summary(s: &RecordingSummary) {
     for (name, sweeps, points) in &s.lidars {
         println!("{name}: {sweeps} revolutions, {points} points");
     }
+    for (name, images) in &s.frame_cameras {
+        println!("{name}: {images} images");
+    }
+    let is = |f: &Path, ext: &str| f.extension().is_some_and(|e| e == ext);
     for f in &s.files {
-        if f.extension().is_some_and(|e| e != "pcd") {
+        if !is(f, "pcd") && !is(f, "png") {
             println!("wrote {}", f.display());
         }
     }
-    let pcds = s
-        .files
-        .iter()
-        .filter(|f| f.extension().is_some_and(|e| e == "pcd"))
-        .count();
-    if pcds > 0 {
-        println!("wrote {pcds} PCD files");
+    for ext in ["pcd", "png"] {
+        let n = s.files.iter().filter(|f| is(f, ext)).count();
+        if n > 0 {
+            println!("wrote {n} {} files", ext.to_uppercase());
+        }
     }
 }

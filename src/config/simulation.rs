@@ -3,7 +3,8 @@
 //! `source = { simulate = { preset = …, intrinsics = …, xyz_m = …, rpy_deg = … } }` with the
 //! sensor's true calibration.
 //!
-//! To extend: add a preset to [`SensorPreset`] (and its nominal values in `sim`), a motion kind
+//! To extend: add a preset to [`SensorPreset`] (and its nominal values in `sim`; a camera
+//! preset has a resolution, a frame-camera preset also a maximum frame rate), a motion kind
 //! to [`MotionKind`], or an optional key to a table here; `deny_unknown_fields` keeps old rig
 //! files from silently meaning something else. Extrinsics are `T_reference_sensor` given as
 //! translation `xyz_m` and roll–pitch–yaw `rpy_deg` with `R = Rz(yaw)·Ry(pitch)·Rx(roll)`.
@@ -122,6 +123,14 @@ pub enum SensorPreset {
     /// iniVation DAVIS346, 346×260 event camera.
     #[serde(rename = "davis346")]
     Davis346,
+    /// FLIR Blackfly S BFS-U3-16S2M (Sony IMX273, global shutter, mono): 1440×1080, up to
+    /// 226 frames per second; 2×2 and 4×4 binning give 720×540 and 360×270.
+    #[serde(rename = "bfs-u3-16s2m")]
+    BlackflyS16S2M,
+    /// FLIR Blackfly S BFS-U3-04S2M (Sony IMX287, global shutter, mono): 720×540, up to 522
+    /// frames per second; 2×2 and 4×4 binning give 360×270 and 180×135.
+    #[serde(rename = "bfs-u3-04s2m")]
+    BlackflyS04S2M,
     /// Ouster OS1-64: 64 beams, 1024 columns, 10 Hz.
     #[serde(rename = "os1-64")]
     Os1_64,
@@ -133,25 +142,95 @@ pub enum SensorPreset {
     Vlp16,
 }
 
+/// Default frame rate of a simulated frame camera, Hz (`simulate.rate_hz`).
+pub const DEFAULT_FRAME_RATE_HZ: f64 = 10.0;
+
+/// The binning factors a frame-camera preset accepts: the rig file's `resolution` is the
+/// preset's divided by one of them (both axes alike).
+pub const FRAME_BINNING: [u32; 3] = [1, 2, 4];
+
 impl SensorPreset {
+    /// Every preset, in the order of the rig file's documentation.
+    pub const ALL: [SensorPreset; 7] = [
+        SensorPreset::Evk4,
+        SensorPreset::Davis346,
+        SensorPreset::BlackflyS16S2M,
+        SensorPreset::BlackflyS04S2M,
+        SensorPreset::Os1_64,
+        SensorPreset::Os1_128,
+        SensorPreset::Vlp16,
+    ];
+
     /// The name used in the rig file.
     pub fn key(self) -> &'static str {
         match self {
             SensorPreset::Evk4 => "evk4",
             SensorPreset::Davis346 => "davis346",
+            SensorPreset::BlackflyS16S2M => "bfs-u3-16s2m",
+            SensorPreset::BlackflyS04S2M => "bfs-u3-04s2m",
             SensorPreset::Os1_64 => "os1-64",
             SensorPreset::Os1_128 => "os1-128",
             SensorPreset::Vlp16 => "vlp-16",
         }
     }
 
-    /// The resolution `[width, height]` of an event-camera preset; `None` for lidars.
+    /// The full-sensor resolution `[width, height]` of a camera preset (event or frame);
+    /// `None` for lidars.
     pub fn camera_resolution(self) -> Option<[u32; 2]> {
         match self {
             SensorPreset::Evk4 => Some([1280, 720]),
             SensorPreset::Davis346 => Some([346, 260]),
+            SensorPreset::BlackflyS16S2M => Some([1440, 1080]),
+            SensorPreset::BlackflyS04S2M => Some([720, 540]),
             _ => None,
         }
+    }
+
+    /// The highest frame rate of a frame-camera preset at full resolution, Hz; `None` for
+    /// event cameras and lidars.
+    pub fn max_frame_rate_hz(self) -> Option<f64> {
+        match self {
+            SensorPreset::BlackflyS16S2M => Some(226.0),
+            SensorPreset::BlackflyS04S2M => Some(522.0),
+            _ => None,
+        }
+    }
+
+    /// The sensor kind this preset simulates.
+    pub fn sensor_kind(self) -> super::SensorKind {
+        if self.max_frame_rate_hz().is_some() {
+            super::SensorKind::FrameCamera
+        } else if self.is_lidar() {
+            super::SensorKind::Lidar
+        } else {
+            super::SensorKind::EventCamera
+        }
+    }
+
+    /// The keys of every preset for `kind`, in [`SensorPreset::ALL`] order.
+    pub fn keys_for(kind: super::SensorKind) -> Vec<&'static str> {
+        SensorPreset::ALL
+            .iter()
+            .filter(|p| p.sensor_kind() == kind)
+            .map(|p| p.key())
+            .collect()
+    }
+
+    /// The resolutions a camera of this preset may have: the full sensor for event cameras,
+    /// the full sensor and its [`FRAME_BINNING`] reductions for frame cameras; empty for
+    /// lidars.
+    pub fn accepted_resolutions(self) -> Vec<[u32; 2]> {
+        let Some([w, h]) = self.camera_resolution() else {
+            return Vec::new();
+        };
+        if self.max_frame_rate_hz().is_none() {
+            return vec![[w, h]];
+        }
+        FRAME_BINNING
+            .iter()
+            .filter(|b| w % **b == 0 && h % **b == 0)
+            .map(|b| [w / b, h / b])
+            .collect()
     }
 
     /// Whether this is a lidar preset.
@@ -164,8 +243,8 @@ impl SensorPreset {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SimulatedSensor {
-    /// The sensor model: `evk4`, `davis346` (event cameras), `os1-64`, `os1-128`, `vlp-16`
-    /// (lidars).
+    /// The sensor model: `evk4`, `davis346` (event cameras), `bfs-u3-16s2m`, `bfs-u3-04s2m`
+    /// (frame cameras), `os1-64`, `os1-128`, `vlp-16` (lidars).
     pub preset: Spanned<SensorPreset>,
     /// True intrinsics and distortion of a simulated camera (required for cameras, not
     /// allowed for lidars). Coefficients must belong to the camera's model.
@@ -174,6 +253,9 @@ pub struct SimulatedSensor {
     pub xyz_m: Option<Spanned<[f64; 3]>>,
     /// True rotation of `T_reference_sensor`, roll–pitch–yaw in degrees. Default zero.
     pub rpy_deg: Option<Spanned<[f64; 3]>>,
+    /// Frame rate of a simulated frame camera, Hz: images at `k / rate_hz` from `t = 0`
+    /// (> 0, at most the preset's maximum; frame cameras only). Default 10.
+    pub rate_hz: Option<Spanned<f64>>,
 }
 
 impl SimulatedSensor {
@@ -184,6 +266,10 @@ impl SimulatedSensor {
     /// `rpy_deg`, default zero.
     pub fn rpy_deg(&self) -> [f64; 3] {
         self.rpy_deg.as_ref().map_or([0.0; 3], |s| **s)
+    }
+    /// `rate_hz`, default [`DEFAULT_FRAME_RATE_HZ`].
+    pub fn rate_hz(&self) -> f64 {
+        self.rate_hz.as_ref().map_or(DEFAULT_FRAME_RATE_HZ, |s| **s)
     }
 }
 

@@ -3,12 +3,14 @@
 //!
 //! - **Where**: `$RIGCAL_CACHE` if set, else `$XDG_CACHE_HOME/rigcal/sim`, else
 //!   `$HOME/.cache/rigcal/sim` ([`cache_dir`]). Each entry is a directory named by its key,
-//!   laid out as [`Recording::write`] writes (`<camera>.raw`, `<lidar>/sweep_NNNNNN.pcd`,
-//!   `truth.toml`, `truth.calib.toml`) plus `key.json`, the canonical inputs the key hashes.
+//!   laid out as [`Recording::write`] writes (`<camera>.raw`, `<frame camera>/<t_ns>.png`,
+//!   `<lidar>/sweep_NNNNNN.pcd`, `truth.toml`, `truth.calib.toml`) plus `key.json`, the
+//!   canonical inputs the key hashes.
 //! - **Key**: SHA-256 of [`cache_key_input`]: the cache format version
 //!   ([`SIM_FORMAT_VERSION`]), the rigcal version, the complete truth the simulation is made
 //!   with (every sensor with its resolved preset, intrinsics, extrinsic, noise settings and
-//!   seed; the rig trajectory; duration; reference) and the scene inputs (room size, target
+//!   seed, a frame camera's image settings and frame rate; the rig trajectory; duration;
+//!   reference) and the scene inputs (room size, target
 //!   pose and `[target]`), as JSON with shortest round-trip floats. Defaults written out or
 //!   left implicit give the same key; anything that changes the simulation changes it.
 //!   Keys, options and sensors that do not reach the simulator (guesses, `fixed`, solver
@@ -39,7 +41,8 @@ pub const SIM_FORMAT_VERSION: u32 = 2;
 pub struct SimulatedFiles {
     /// The entry's directory.
     pub dir: PathBuf,
-    /// Per sensor name: its data (`<camera>.raw` for an event camera, the `<lidar>/` PCD
+    /// Per sensor name: its data (`<camera>.raw` for an event camera, the `<camera>/` PNG
+    /// folder for a frame camera (read it with `sources::image_sequence`), the `<lidar>/` PCD
     /// folder for a lidar).
     pub sensors: BTreeMap<String, PathBuf>,
     /// `truth.toml`.
@@ -230,6 +233,9 @@ fn files_of(rec: &Recording, dir: &Path, key: &str) -> SimulatedFiles {
     let mut sensors = BTreeMap::new();
     for c in &rec.event_cameras {
         sensors.insert(c.name.clone(), dir.join(format!("{}.raw", c.name)));
+    }
+    for c in &rec.frame_cameras {
+        sensors.insert(c.name.clone(), dir.join(&c.name));
     }
     for l in &rec.lidars {
         sensors.insert(l.name.clone(), dir.join(&l.name));

@@ -28,13 +28,17 @@
 //!   `amplitude_m` per axis) and rotation (peak `amplitude_deg` per axis), each axis a sum of
 //!   two sinusoids with incommensurate frequencies, the slowest of period `period_s`, with
 //!   1 s `sin²` ramps (C¹ at the segment ends); gaps and `static` segments hold the identity.
-//! - **Sensors**: event-camera presets `evk4`, `davis346` (resolution must match), lidar
-//!   presets `os1-64`, `os1-128`, `vlp-16`; true intrinsics with missing distortion
-//!   coefficients = 0; `T_ref_sensor = (xyz_m, R(rpy_deg))`. `noise_scale` multiplies every
-//!   noise source (event threshold mismatch σ_C, timestamp jitter, background activity and
-//!   hot-pixel fraction; lidar range noise and dropout); 0 gives noise-free data (refractory
-//!   period, blur and laser-spot events are sensor physics, not noise, and stay). Sensor seeds
-//!   are derived from `seed`: event camera `i` gets `seed + 1 + i`, lidar `j` `seed + 100 + j`.
+//! - **Sensors**: event-camera presets `evk4`, `davis346` (resolution must match), frame-camera
+//!   presets `bfs-u3-16s2m`, `bfs-u3-04s2m` (resolution the preset's or 2×2 / 4×4 binned;
+//!   images at `rate_hz`, default 10 Hz, from `t = 0`, rendered as `sim::frame_camera` says
+//!   with its default settings), lidar presets `os1-64`, `os1-128`, `vlp-16`; true intrinsics
+//!   with missing distortion coefficients = 0; `T_ref_sensor = (xyz_m, R(rpy_deg))`.
+//!   `noise_scale` multiplies every noise source (event threshold mismatch σ_C, timestamp
+//!   jitter, background activity and hot-pixel fraction; image read noise; lidar range noise
+//!   and dropout); 0 gives noise-free data (refractory period, optical blur and laser-spot
+//!   events are sensor physics, not noise, and stay). Sensor seeds are derived from `seed`:
+//!   event camera `i` gets `seed + 1 + i`, lidar `j` `seed + 100 + j`, frame camera `k`
+//!   `seed + 200 + k`.
 
 use nalgebra::{
     Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3,
@@ -42,10 +46,11 @@ use nalgebra::{
 
 use super::camera_model::RigCamera;
 use super::event_camera::EventCameraConfig;
+use super::frame_camera::FrameCameraConfig;
 use super::lidar::LidarConfig;
 use super::lidar_presets::LidarPreset;
 use super::material::Material;
-use super::recording::{Recording, SimEventCamera, SimLidar};
+use super::recording::{Recording, SimEventCamera, SimFrameCamera, SimLidar};
 use super::scene::{Body, Scene, Surface};
 use super::texture::{PaintedLine, Texture};
 use super::trajectory::{Harmonic, Motion, Segment, Trajectory, TrajectoryError};
@@ -82,24 +87,28 @@ pub enum FromRigError {
         /// `event camera`, `frame camera` or `lidar`.
         kind: &'static str,
     },
-    /// A preset of the wrong sensor kind (a lidar preset on a camera, or the reverse).
+    /// A preset of the wrong sensor kind (a lidar preset on a camera, an event-camera preset
+    /// on a frame camera, …).
     #[error("{kind} `{sensor}`: `{preset}` is not {kind} preset; expected one of {expected}")]
     WrongPreset {
         /// Sensor name.
         sensor: String,
-        /// `event camera` or `lidar`.
+        /// `event camera`, `frame camera` or `lidar`.
         kind: &'static str,
         /// The preset given.
         preset: &'static str,
         /// The presets that fit.
-        expected: &'static str,
+        expected: String,
     },
-    /// The camera's resolution differs from its preset's.
+    /// The camera's resolution is not one its preset has (a frame camera's may be binned).
     #[error(
-        "event camera `{sensor}`: resolution {}x{} does not match the `{preset}` preset's {}x{}",
-        resolution[0], resolution[1], expected[0], expected[1]
+        "{kind} `{sensor}`: resolution {}x{} does not match the `{preset}` preset's {}x{}{}",
+        resolution[0], resolution[1], expected[0], expected[1],
+        if *kind == "frame camera" { " (or its 2×2 / 4×4 binning)" } else { "" }
     )]
     ResolutionMismatch {
+        /// `event camera` or `frame camera`.
+        kind: &'static str,
         /// Sensor name.
         sensor: String,
         /// The preset.
@@ -133,13 +142,15 @@ pub enum FromRigError {
         /// What the camera model rejected.
         message: String,
     },
-    /// Simulated frame cameras are not supported from rig files.
-    #[error(
-        "frame camera `{sensor}`: the simulator does not render frame cameras from a rig file yet"
-    )]
-    FrameCamera {
+    /// A frame camera's `rate_hz` is not in `(0, max]` of its preset.
+    #[error("frame camera `{sensor}`: rate_hz = {rate_hz} is outside (0, {max_hz}] of its preset")]
+    FrameRate {
         /// Sensor name.
         sensor: String,
+        /// The rate given.
+        rate_hz: f64,
+        /// The preset's maximum.
+        max_hz: f64,
     },
     /// The target cannot be built.
     #[error("target: {0}")]
@@ -179,43 +190,19 @@ pub fn recording_from_rig(rig: &RigFile) -> Result<Recording, FromRigError> {
                 kind: kind_name(s.kind),
             });
         }
-        if s.kind == SensorKind::FrameCamera {
-            return Err(FromRigError::FrameCamera {
-                sensor: s.name.to_string(),
-            });
-        }
     }
     let seed = sim.seed;
     let mut event_cameras = Vec::new();
     for (i, cam) in rig.event_camera.iter().enumerate() {
         let name = cam.name.to_string();
         let simulated = simulate_of(&cam.source, &name, SensorKind::EventCamera)?;
-        let preset = *simulated.preset;
-        let Some(expected) = preset.camera_resolution() else {
-            return Err(FromRigError::WrongPreset {
-                sensor: name,
-                kind: "event camera",
-                preset: preset.key(),
-                expected: "`evk4`, `davis346`",
-            });
-        };
-        let resolution = *cam.resolution;
-        if resolution != expected {
-            return Err(FromRigError::ResolutionMismatch {
-                sensor: name,
-                preset: preset.key(),
-                resolution,
-                expected,
-            });
-        }
-        let model = *cam.model;
-        let params = true_intrinsics(&name, model, simulated)?;
-        let camera = RigCamera::from_kalibr(model.key(), &params, resolution).map_err(|e| {
-            FromRigError::Camera {
-                sensor: name.clone(),
-                message: e.to_string(),
-            }
-        })?;
+        let camera = simulated_camera(
+            &name,
+            SensorKind::EventCamera,
+            simulated,
+            *cam.model,
+            *cam.resolution,
+        )?;
         let mut config = EventCameraConfig {
             seed: seed.wrapping_add(1 + i as u64),
             ..EventCameraConfig::default()
@@ -239,13 +226,11 @@ pub fn recording_from_rig(rig: &RigFile) -> Result<Recording, FromRigError> {
             SensorPreset::Os1_64 => LidarPreset::ouster_os1_64(),
             SensorPreset::Os1_128 => LidarPreset::ouster_os1_128(),
             SensorPreset::Vlp16 => LidarPreset::velodyne_vlp16(),
-            p @ (SensorPreset::Evk4 | SensorPreset::Davis346) => {
-                return Err(FromRigError::WrongPreset {
-                    sensor: name,
-                    kind: "lidar",
-                    preset: p.key(),
-                    expected: "`os1-64`, `os1-128`, `vlp-16`",
-                });
+            p @ (SensorPreset::Evk4
+            | SensorPreset::Davis346
+            | SensorPreset::BlackflyS16S2M
+            | SensorPreset::BlackflyS04S2M) => {
+                return Err(wrong_preset(name, SensorKind::Lidar, p));
             }
         };
         let mut config = LidarConfig {
@@ -258,6 +243,39 @@ pub fn recording_from_rig(rig: &RigFile) -> Result<Recording, FromRigError> {
             name,
             config,
             t_ref_lidar: pose(simulated.xyz_m(), simulated.rpy_deg()),
+        });
+    }
+    let mut frame_cameras = Vec::new();
+    for (k, cam) in rig.frame_camera.iter().enumerate() {
+        let name = cam.name.to_string();
+        let simulated = simulate_of(&cam.source, &name, SensorKind::FrameCamera)?;
+        let camera = simulated_camera(
+            &name,
+            SensorKind::FrameCamera,
+            simulated,
+            *cam.model,
+            *cam.resolution,
+        )?;
+        let max_hz = simulated.preset.max_frame_rate_hz().unwrap_or(0.0);
+        let rate_hz = simulated.rate_hz();
+        if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= max_hz) {
+            return Err(FromRigError::FrameRate {
+                sensor: name,
+                rate_hz,
+                max_hz,
+            });
+        }
+        let mut config = FrameCameraConfig {
+            seed: seed.wrapping_add(200 + k as u64),
+            ..FrameCameraConfig::default()
+        };
+        config.noise_sigma *= noise;
+        frame_cameras.push(SimFrameCamera {
+            name,
+            camera,
+            t_ref_cam: pose(simulated.xyz_m(), simulated.rpy_deg()),
+            config,
+            rate_hz,
         });
     }
     let up_is_z = reference_kind == SensorKind::Lidar;
@@ -273,7 +291,50 @@ pub fn recording_from_rig(rig: &RigFile) -> Result<Recording, FromRigError> {
         seed,
         event_cameras,
         lidars,
-        frame_cameras: Vec::new(),
+        frame_cameras,
+    })
+}
+
+fn wrong_preset(sensor: String, kind: SensorKind, preset: SensorPreset) -> FromRigError {
+    let expected: Vec<String> = SensorPreset::keys_for(kind)
+        .iter()
+        .map(|k| format!("`{k}`"))
+        .collect();
+    FromRigError::WrongPreset {
+        sensor,
+        kind: kind_name(kind),
+        preset: preset.key(),
+        expected: expected.join(", "),
+    }
+}
+
+/// The camera a simulated event or frame camera is: its preset fits the kind and the
+/// resolution, its true intrinsics make a valid `model`.
+fn simulated_camera(
+    name: &str,
+    kind: SensorKind,
+    simulated: &SimulatedSensor,
+    model: crate::config::CameraModel,
+    resolution: [u32; 2],
+) -> Result<RigCamera, FromRigError> {
+    let preset = *simulated.preset;
+    if preset.sensor_kind() != kind {
+        return Err(wrong_preset(name.to_string(), kind, preset));
+    }
+    let accepted = preset.accepted_resolutions();
+    if !accepted.contains(&resolution) {
+        return Err(FromRigError::ResolutionMismatch {
+            kind: kind_name(kind),
+            sensor: name.to_string(),
+            preset: preset.key(),
+            resolution,
+            expected: accepted.first().copied().unwrap_or_default(),
+        });
+    }
+    let params = true_intrinsics(name, model, simulated)?;
+    RigCamera::from_kalibr(model.key(), &params, resolution).map_err(|e| FromRigError::Camera {
+        sensor: name.to_string(),
+        message: e.to_string(),
     })
 }
 

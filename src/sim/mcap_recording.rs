@@ -1,9 +1,9 @@
 //! A simulated recording as one ROS 2 MCAP bag: `event_camera_msgs/msg/EventPacket` (EVT 3.0
-//! payload) on `/<camera>/events` per event camera and `sensor_msgs/msg/PointCloud2` on
-//! `/<lidar>/points` per lidar (one message per revolution, fields as in the PCD layout of
-//! [`Recording::write`]), `frame_id` = the sensor name; plus `truth.toml` and
-//! `truth.calib.toml` next to it. Frame cameras are written as PNG folders next to the bag
-//! (the MCAP writer has no `sensor_msgs/msg/Image` channel yet).
+//! payload) on `/<camera>/events` per event camera, `sensor_msgs/msg/Image` (`mono8`, the
+//! same pixels as the PNGs of [`Recording::write`]) on `/<camera>/image_raw` per frame camera
+//! and `sensor_msgs/msg/PointCloud2` on `/<lidar>/points` per lidar (one message per
+//! revolution, fields as in the PCD layout of [`Recording::write`]), `frame_id` = the sensor
+//! name, header stamp = log time; plus `truth.toml` and `truth.calib.toml` next to it.
 //!
 //! Why a spool: the cameras are simulated in parallel, so their packets arrive in an order
 //! that depends on thread timing. Each sensor's messages are first written to its own spool
@@ -21,6 +21,7 @@ use crate::sources::SourceError;
 use crate::sources::cdr::RosHeader;
 use crate::sources::event_packet::{EventPacket, encode_event_packet};
 use crate::sources::evt3_writer::{Evt3Encoder, WriteError};
+use crate::sources::image_msg::{ImageMessage, encode_image};
 use crate::sources::mcap_writer::McapBagWriter;
 use crate::sources::pointcloud2::encode_pointcloud2_with_header;
 
@@ -30,6 +31,11 @@ pub const MCAP_FILE_NAME: &str = "recording.mcap";
 /// Topic of an event camera's packets.
 pub fn event_topic(camera: &str) -> String {
     format!("/{camera}/events")
+}
+
+/// Topic of a frame camera's images.
+pub fn image_topic(camera: &str) -> String {
+    format!("/{camera}/image_raw")
 }
 
 /// Topic of a lidar's point clouds.
@@ -141,6 +147,32 @@ impl Recording {
             lidar_spools.push(Spool::create(spool_dir.path().join(format!("lidar{j}")))?);
         }
         let mut summary = RecordingSummary::default();
+        let mut frame_spools = Vec::new();
+        for k in 0..self.frame_cameras.len() {
+            frame_spools.push(Spool::create(spool_dir.path().join(format!("frame{k}")))?);
+        }
+        summary.frame_cameras = self
+            .frame_cameras
+            .iter()
+            .map(|c| (c.name.clone(), 0))
+            .collect();
+        self.for_each_frame(|i, _, t_ns, img| {
+            let cam = &self.frame_cameras[i];
+            let msg = ImageMessage {
+                header: RosHeader {
+                    stamp_ns: t_ns,
+                    frame_id: cam.name.clone(),
+                },
+                height: img.height,
+                width: img.width,
+                encoding: "mono8",
+                is_bigendian: false,
+                step: img.width,
+                data: &img.data,
+            };
+            summary.frame_cameras[i].1 += 1;
+            frame_spools[i].push(t_ns, &encode_image(&msg))
+        })?;
         let mut counts = vec![(0u64, 0u64); self.lidars.len()];
         let stats = self.simulate(
             |li, sweep| -> Result<(), RecordingError> {
@@ -210,6 +242,10 @@ impl Recording {
             channels.push(bag.add_event_packet_channel(&event_topic(&c.name))?);
             readers.push(SpoolReader::open(spool.finish()?)?);
         }
+        for (c, spool) in self.frame_cameras.iter().zip(frame_spools) {
+            channels.push(bag.add_image_channel(&image_topic(&c.name))?);
+            readers.push(SpoolReader::open(spool.finish()?)?);
+        }
         for (l, spool) in self.lidars.iter().zip(lidar_spools) {
             channels.push(bag.add_pointcloud2_channel(&points_topic(&l.name))?);
             readers.push(SpoolReader::open(spool.finish()?)?);
@@ -232,8 +268,6 @@ impl Recording {
         drop(readers);
         spool_dir.close().map_err(|e| io(dir, e))?;
         summary.files.push(bag_path);
-        // MCAP has no image channel yet: frame cameras are written as PNG folders beside it.
-        summary.files.extend(self.write_frames(dir)?);
         summary.lidars = self
             .lidars
             .iter()

@@ -1,5 +1,5 @@
-//! A whole simulated recording: a rig (event cameras and lidars with their extrinsics), a
-//! scene and a trajectory, simulated and written through the `sources` writers.
+//! A whole simulated recording: a rig (event cameras, frame cameras and lidars with their
+//! extrinsics), a scene and a trajectory, simulated and written through the `sources` writers.
 //!
 //! Output directory layout ([`Recording::write`]):
 //! - `<camera>.raw`: Prophesee EVT 3.0 events, one file per event camera, timestamps in µs
@@ -27,7 +27,7 @@ use super::event_camera::{
     EventCameraConfig, EventCameraSim, EventSensorPreset, EventStats, LaserSpot,
 };
 use super::event_noise::to_ns;
-use super::frame_camera::{FrameCameraConfig, FrameCameraSim};
+use super::frame_camera::{FrameCameraConfig, FrameCameraSim, GrayImage};
 use super::lidar::{LidarConfig, LidarSim, LidarSweep};
 use super::lidar_presets::LidarPreset;
 use super::scene::Scene;
@@ -68,8 +68,9 @@ pub struct SimFrameCamera {
     pub rate_hz: f64,
 }
 
-/// Default frame rate of simulated frame cameras, Hz.
-pub const FRAME_RATE_HZ: f64 = 10.0;
+/// Default frame rate of simulated frame cameras, Hz (the rig file's `simulate.rate_hz`
+/// default).
+pub const FRAME_RATE_HZ: f64 = crate::config::DEFAULT_FRAME_RATE_HZ;
 
 impl SimFrameCamera {
     /// The frame times in seconds: `k / rate_hz` for every `k ≥ 0` before `duration_s`.
@@ -168,6 +169,8 @@ pub struct RecordingSummary {
     pub event_cameras: Vec<(String, EventStats)>,
     /// Per lidar: name, revolutions and points.
     pub lidars: Vec<(String, u64, u64)>,
+    /// Per frame camera: name and images.
+    pub frame_cameras: Vec<(String, u64)>,
     /// Files written.
     pub files: Vec<PathBuf>,
 }
@@ -278,6 +281,7 @@ impl Recording {
                 event: Some(c.config.clone()),
                 lidar: None,
                 frame: None,
+                frame_rate_hz: None,
             });
         }
         for l in &self.lidars {
@@ -289,6 +293,7 @@ impl Recording {
                 event: None,
                 lidar: Some(l.config.clone()),
                 frame: None,
+                frame_rate_hz: None,
             });
         }
         for c in &self.frame_cameras {
@@ -304,6 +309,7 @@ impl Recording {
                 event: None,
                 lidar: None,
                 frame: Some(c.config.clone()),
+                frame_rate_hz: Some(c.rate_hz),
             });
         }
         Truth {
@@ -460,7 +466,8 @@ impl Recording {
             l.2 = c.1;
         }
         summary.files.extend(files);
-        summary.files.extend(self.write_frames(dir)?);
+        let frames = self.write_frames(dir, &mut summary)?;
+        summary.files.extend(frames);
         summary.event_cameras = self
             .event_cameras
             .iter()
@@ -471,16 +478,13 @@ impl Recording {
         Ok(summary)
     }
 
-    /// Renders every frame camera's images into `dir/<camera>/<t_ns>.png` (`t_ns` zero-padded
-    /// to 19 digits, so names sort by time) and returns their paths.
-    pub(crate) fn write_frames(&self, dir: &Path) -> Result<Vec<PathBuf>, RecordingError> {
-        let mut files = Vec::new();
+    /// Renders every frame camera's images in order (camera by camera, frame by frame):
+    /// `f(camera index, frame index, stamp ns, image)`. The first error stops the work.
+    pub fn for_each_frame<E>(
+        &self,
+        mut f: impl FnMut(usize, u64, i64, &GrayImage) -> Result<(), E>,
+    ) -> Result<(), E> {
         for (i, c) in self.frame_cameras.iter().enumerate() {
-            let sub = dir.join(&c.name);
-            std::fs::create_dir_all(&sub).map_err(|source| RecordingError::Io {
-                path: sub.clone(),
-                source,
-            })?;
             let sim = FrameCameraSim {
                 camera: &c.camera,
                 t_rig_cam: c.t_ref_cam,
@@ -489,14 +493,45 @@ impl Recording {
             };
             for (k, t) in c.frame_times(self.duration_s).into_iter().enumerate() {
                 let img = sim.render(&self.scene, &self.rig, t, k as u64);
-                let path = sub.join(format!("{:019}.png", to_ns(t)));
-                img.write_png(&path).map_err(|source| RecordingError::Io {
-                    path: path.clone(),
-                    source,
-                })?;
-                files.push(path);
+                f(i, k as u64, to_ns(t), &img)?;
             }
         }
+        Ok(())
+    }
+
+    /// Renders every frame camera's images into `dir/<camera>/<t_ns>.png` (`t_ns` zero-padded
+    /// to 19 digits, so names sort by time), counts them into `summary` and returns their
+    /// paths.
+    pub(crate) fn write_frames(
+        &self,
+        dir: &Path,
+        summary: &mut RecordingSummary,
+    ) -> Result<Vec<PathBuf>, RecordingError> {
+        for c in &self.frame_cameras {
+            let sub = dir.join(&c.name);
+            std::fs::create_dir_all(&sub).map_err(|source| RecordingError::Io {
+                path: sub.clone(),
+                source,
+            })?;
+        }
+        summary.frame_cameras = self
+            .frame_cameras
+            .iter()
+            .map(|c| (c.name.clone(), 0))
+            .collect();
+        let mut files = Vec::new();
+        self.for_each_frame(|i, _, t_ns, img| -> Result<(), RecordingError> {
+            let path = dir
+                .join(&self.frame_cameras[i].name)
+                .join(format!("{t_ns:019}.png"));
+            img.write_png(&path).map_err(|source| RecordingError::Io {
+                path: path.clone(),
+                source,
+            })?;
+            summary.frame_cameras[i].1 += 1;
+            files.push(path);
+            Ok(())
+        })?;
         Ok(files)
     }
 

@@ -8,7 +8,8 @@
 //! File format (`truth.toml`, version 1): top-level `version`, `seed`, `duration_s`,
 //! `reference`; one `[[sensor]]` table per sensor (`name`, `kind`, `T_ref_sensor =
 //! { translation_m, rotation_wxyz }`, and `camera = { model, resolution, intrinsics }`,
-//! `event = {…}` ([`EventCameraConfig`] fields) or `lidar = {…}` ([`LidarConfig`] fields));
+//! `event = {…}` ([`EventCameraConfig`] fields), `lidar = {…}` ([`LidarConfig`] fields) or
+//! `frame = {…}` ([`FrameCameraConfig`] fields) with `frame_rate_hz`);
 //! `rig_trajectory` and `target_trajectory` as lists of segments. Floats are written with
 //! shortest round-trip formatting, so reading the file back gives bit-identical parameters.
 //! (`rigcal solve` writes its own calibrated rig file; converting the truth to that format is
@@ -80,6 +81,9 @@ pub struct SensorTruth {
     /// Image settings (frame cameras only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frame: Option<FrameCameraConfig>,
+    /// Frame rate, Hz: images at `k / frame_rate_hz` from `t = 0` (frame cameras only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame_rate_hz: Option<f64>,
 }
 
 /// Everything a simulated recording was made with.
@@ -303,6 +307,7 @@ mod tests {
                     event: Some(EventCameraConfig::default()),
                     lidar: None,
                     frame: None,
+                    frame_rate_hz: None,
                 },
                 SensorTruth {
                     name: "os1".into(),
@@ -319,6 +324,7 @@ mod tests {
                     event: None,
                     lidar: Some(LidarConfig::new(LidarPreset::ouster_os1_64())),
                     frame: None,
+                    frame_rate_hz: None,
                 },
             ],
             rig_trajectory: Trajectory::calibration_sweep(base, 1.0, 8.0, 0.4, 0.5),

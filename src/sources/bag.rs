@@ -312,12 +312,16 @@ pub fn for_each_pointcloud(
     })
 }
 
+/// A visitor of decoded image messages (`index`, image): returns `Break` to stop early.
+pub type ImageVisitor<'v> =
+    dyn FnMut(u64, &ImageMessage<'_>) -> Result<ControlFlow<()>, SourceError> + 'v;
+
 /// Decodes a `sensor_msgs/msg/Image` topic message by message: `f(index, image)` with the
 /// image borrowing the message's bytes (convert with [`ImageMessage::to_gray`]).
 pub fn for_each_image(
     bag: &mut dyn Bag,
     topic: &str,
-    f: &mut dyn FnMut(u64, &ImageMessage<'_>) -> Result<ControlFlow<()>, SourceError>,
+    f: &mut ImageVisitor<'_>,
 ) -> Result<(), SourceError> {
     let ty = bag.topic(topic)?.message_type.clone();
     let path = bag.path().to_path_buf();

@@ -8,7 +8,7 @@ pub(super) fn allowed_sources(kind: SensorKind) -> &'static [SourceKindName] {
     use SourceKindName::*;
     match kind {
         SensorKind::EventCamera => &[Mcap, Rosbag2, Raw, Dat, Aedat4, Text, Simulate],
-        SensorKind::FrameCamera => &[Images, Mcap, Rosbag2],
+        SensorKind::FrameCamera => &[Images, Mcap, Rosbag2, Simulate],
         SensorKind::Lidar => &[Mcap, Rosbag2, PcdDir, KittiDir, Simulate],
     }
 }
@@ -52,11 +52,7 @@ pub(super) fn check_sources(c: &mut Checker<'_>, rig: &RigFile) {
                 SourceKind::Path { path, .. } => path.span(),
                 SourceKind::Simulate(sim) => sim.span(),
             };
-            let help = if s.kind == SensorKind::FrameCamera && kn == SourceKindName::Simulate {
-                "the simulator has no frame-camera model yet".to_string()
-            } else {
-                format!("{} {what} reads {}", article(&what), one_of(&allowed))
-            };
+            let help = format!("{} {what} reads {}", article(&what), one_of(&allowed));
             c.error(
                 Some(span),
                 format!(
@@ -200,24 +196,46 @@ pub(super) fn check_simulated_sensor(
 ) {
     let n = name.as_str();
     let preset: SensorPreset = *sim.preset;
-    if kind.is_camera() == preset.is_lidar() {
-        let valid: &[&str] = if kind.is_camera() {
-            &["evk4", "davis346"]
-        } else {
-            &["os1-64", "os1-128", "vlp-16"]
-        };
+    let preset_kind = preset.sensor_kind();
+    if preset_kind != kind {
+        let valid = SensorPreset::keys_for(kind);
+        let preset_what = preset_kind.key().replace('_', "-");
         c.at(
             &sim.preset,
             format!(
-                "`{}` is a {} preset but `{n}` is {} {}",
+                "`{}` is {} {preset_what} preset but `{n}` is {} {}",
                 preset.key(),
-                if preset.is_lidar() { "lidar" } else { "camera" },
+                article(&preset_what),
                 article(kind.key()),
                 kind.key().replace('_', " ")
             ),
         )
-        .hint(format!("expected {}", one_of(valid)));
+        .hint(format!("expected {}", one_of(&valid)));
         return;
+    }
+    if let Some(rate) = &sim.rate_hz {
+        match preset.max_frame_rate_hz() {
+            None => {
+                c.at(
+                    rate,
+                    format!(
+                        "{} `{n}`: only frame cameras have a `rate_hz`",
+                        kind.key().replace('_', " ")
+                    ),
+                );
+            }
+            Some(max) if !(rate.is_finite() && **rate > 0.0 && **rate <= max) => {
+                c.at(
+                    rate,
+                    format!(
+                        "frame camera `{n}`: simulated `rate_hz` = {} is outside (0, {max}], the `{}` preset's range",
+                        **rate,
+                        preset.key()
+                    ),
+                );
+            }
+            Some(_) => {}
+        }
     }
     let reference = rig.reference_name() == Some(n);
     if reference
@@ -252,20 +270,25 @@ pub(super) fn check_simulated_sensor(
     else {
         return;
     };
-    if cam.kind() == CameraKind::Event
-        && let Some(expected) = preset.camera_resolution()
-        && **cam.resolution() != expected
+    let accepted = preset.accepted_resolutions();
+    if let Some(expected) = accepted.first()
+        && !accepted.contains(&**cam.resolution())
     {
-        c.at(
-            cam.resolution(),
-            format!(
-                "camera `{n}`: resolution {} does not match the `{}` preset's {}",
-                fmt_arr(&**cam.resolution()),
-                preset.key(),
-                fmt_arr(&expected)
-            ),
-        )
-        .also(sim.preset.span(), "preset chosen here");
+        let d = c
+            .at(
+                cam.resolution(),
+                format!(
+                    "camera `{n}`: resolution {} does not match the `{}` preset's {}",
+                    fmt_arr(&**cam.resolution()),
+                    preset.key(),
+                    fmt_arr(expected)
+                ),
+            )
+            .also(sim.preset.span(), "preset chosen here");
+        if cam.kind() == CameraKind::Frame {
+            let binned: Vec<String> = accepted[1..].iter().map(|r| fmt_arr(r)).collect();
+            d.hint(format!("with binning: {}", binned.join(" or ")));
+        }
     }
     let Some(intr) = &sim.intrinsics else {
         c.at(
