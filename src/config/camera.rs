@@ -50,7 +50,8 @@ pub struct FrameCamera {
     /// Intrinsic parameters held at their guess; names must belong to the model.
     #[serde(default)]
     pub fixed: Vec<Spanned<String>>,
-    /// Where the images come from: `images` (folder or glob) or `mcap`/`rosbag2` + `topic`.
+    /// Where the images come from: `images` (folder or glob; stamps from the file names),
+    /// `mcap`/`rosbag2` + `topic` (`sensor_msgs/msg/Image`), or `simulate`.
     pub source: Spanned<DataSource>,
     /// Line-detection options; all optional.
     #[serde(default)]

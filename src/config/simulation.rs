@@ -316,3 +316,56 @@ impl TrueIntrinsics {
         .collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::SensorKind;
+    use super::*;
+
+    #[test]
+    fn presets_round_trip_and_split_into_the_three_sensor_kinds() {
+        #[derive(Deserialize)]
+        struct P {
+            preset: SensorPreset,
+        }
+        for p in SensorPreset::ALL {
+            let parsed: P = toml::from_str(&format!("preset = \"{}\"", p.key())).expect("a key");
+            assert_eq!(parsed.preset, p);
+        }
+        assert_eq!(
+            SensorPreset::keys_for(SensorKind::EventCamera),
+            ["evk4", "davis346"]
+        );
+        assert_eq!(
+            SensorPreset::keys_for(SensorKind::FrameCamera),
+            ["bfs-u3-16s2m", "bfs-u3-04s2m"]
+        );
+        assert_eq!(
+            SensorPreset::keys_for(SensorKind::Lidar),
+            ["os1-64", "os1-128", "vlp-16"]
+        );
+        // `is_lidar` stays "no camera resolution": frame cameras have one.
+        for p in SensorPreset::ALL {
+            assert_eq!(p.is_lidar(), p.sensor_kind() == SensorKind::Lidar, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn frame_presets_accept_their_binned_resolutions_event_presets_only_the_sensor() {
+        assert_eq!(
+            SensorPreset::BlackflyS04S2M.accepted_resolutions(),
+            [[720, 540], [360, 270], [180, 135]]
+        );
+        assert_eq!(
+            SensorPreset::BlackflyS16S2M.accepted_resolutions(),
+            [[1440, 1080], [720, 540], [360, 270]]
+        );
+        assert_eq!(SensorPreset::Evk4.accepted_resolutions(), [[1280, 720]]);
+        assert!(SensorPreset::Os1_64.accepted_resolutions().is_empty());
+        assert_eq!(
+            SensorPreset::BlackflyS04S2M.max_frame_rate_hz(),
+            Some(522.0)
+        );
+        assert_eq!(SensorPreset::Davis346.max_frame_rate_hz(), None);
+    }
+}

@@ -6,7 +6,8 @@
 //! [`raycast`] (exact ray–rectangle hits), [`trajectory`] (smooth rig and target motion),
 //! [`lidar`] with [`lidar_presets`] (spinning multi-beam lidars), [`camera_model`] (the
 //! projection interface the cameras render through), [`event_camera`] with [`event_noise`]
-//! (edge-based event rendering, sensor non-idealities), [`seeding`] (deterministic random
+//! (edge-based event rendering, sensor non-idealities), [`frame_camera`] (ray-cast grey
+//! images with blur and read noise), [`seeding`] (deterministic random
 //! streams), [`truth`] (the parameters a recording was made with) and [`from_rig`] (a rig
 //! file's `[simulation]`, simulated sensors and target as a [`Recording`]), [`cache`] (the
 //! on-the-fly cache behind `source = { simulate = … }`) and [`mcap_recording`] (a recording
