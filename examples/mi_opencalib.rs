@@ -1,92 +1,150 @@
 //! Mutual-information refinement of `T_cam_lidar` on real data: OpenCalib's lidar scan and
 //! camera image (shared/data/opencalib_lidar2cam), started 3° off in roll, pitch and yaw of
-//! the reference extrinsic (upstream's own test perturbation).
+//! the reference extrinsic (upstream's own test perturbation, applied on the right as
+//! upstream's `extrinsic_ *= deltaT`), for two channel pairs: lidar intensity against image
+//! intensity, and lidar ring edges against image gradient magnitude.
+//!
+//! For each pair it prints where MI peaks along each rotation axis through the reference
+//! (1-D sweeps, ±4° in 0.05° steps, unblurred), then the start and end errors per axis of a
+//! coarse-to-fine ascent from the 3° start, with the translation free and held.
 //!
 //! ```sh
 //! RIGCAL_DATA=../shared/data cargo run --release --example mi_opencalib
 //! ```
+//!
+//! `RIGCAL_MI_BLUR=64,32,16,8,4,2,1` sets the coarse-to-fine blur schedule (pixels) and
+//! `RIGCAL_MI_GRADIENT_SIGMA=1` the blur before the image gradient.
 
 use rigcal::geometry::SE3;
 use rigcal::graph::factors::mutual_information::MutualInformation;
-use rigcal::init::mi_refine::{MiRefineOptions, multi_start_mi, refine_mi};
+use rigcal::init::mi_refine::{MiRefineOptions, refine_mi, rotation_grid_search};
+use rigcal::testing::opencalib::{Lidar2CamSample, MiChannels};
+
+/// Per-axis rotation error `rpy(R_ref⁻¹ R)` in degrees and translation error in mm.
+fn errors(t_ref: &SE3, t: &SE3) -> ([f64; 3], f64, f64) {
+    let d = t_ref.inverse().compose(t);
+    let (_, rpy) = d.to_xyz_rpy_deg();
+    (
+        rpy,
+        d.rotation().angle().to_degrees(),
+        (t.translation() - t_ref.translation()).norm() * 1e3,
+    )
+}
 
 fn main() {
     let Some(dir) = rigcal::testing::data_file("opencalib_lidar2cam") else {
+        eprintln!("RIGCAL_DATA is not set: nothing to do");
         return;
     };
-    let (t_ref, camera, scene) = match rigcal::testing::opencalib::lidar2cam_scene(&dir) {
+    let sample = match Lidar2CamSample::load(&dir) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("cannot load the OpenCalib sample: {e}");
             std::process::exit(1);
         }
     };
-    println!("points in front of the camera: {}", scene.points.len());
-    let objective = MutualInformation::new(camera, vec![scene]).expect("consistent scene");
-    let err = |t: &SE3| {
-        (
-            t_ref
-                .rotation()
-                .inverse()
-                .compose(t.rotation())
-                .angle()
-                .to_degrees(),
-            (t.translation() - t_ref.translation()).norm() * 1e3,
-        )
-    };
-    let options = MiRefineOptions {
-        rotation_only: std::env::args().any(|a| a == "--rotation-only"),
-        ..MiRefineOptions::default()
-    };
+    let t_ref = sample.t_ref;
+    // A 3° start is ~110 px off at f = 2150 px: the coarsest blur must be of that order.
+    let blur_px: Vec<f64> = std::env::var("RIGCAL_MI_BLUR")
+        .ok()
+        .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect())
+        .unwrap_or_else(|| vec![64.0, 32.0, 16.0, 8.0, 4.0, 2.0, 1.0]);
+    let gradient_sigma: f64 = std::env::var("RIGCAL_MI_GRADIENT_SIGMA")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1.0);
+    println!("blur schedule {blur_px:?} px, gradient blur {gradient_sigma} px");
     let start = t_ref.compose(&SE3::from_xyz_rpy_deg([0.0; 3], [3.0, 3.0, 3.0]));
-    let mi_ref = objective
-        .evaluate(&t_ref, false)
-        .map(|e| e.mi)
-        .unwrap_or(f64::NAN);
-    println!("MI at the reference: {mi_ref:.5} nats");
-    let t0 = std::time::Instant::now();
-    match refine_mi(&objective, &start, &options) {
-        Ok(r) => {
-            let (e0, e1) = (err(&start), err(&r.t_cam_lidar));
-            println!(
-                "single start: rotation {:.3}° → {:.3}°, translation {:.1} → {:.1} mm, MI {:.5}, {:.2} s",
-                e0.0,
-                e1.0,
-                e0.1,
-                e1.1,
-                r.mi,
-                t0.elapsed().as_secs_f64()
-            );
-            for l in &r.levels {
-                println!(
-                    "  blur {:>4.1} px: MI {:.5} → {:.5} in {} steps",
-                    l.blur_px, l.mi_start, l.mi_end, l.iterations
-                );
+    println!(
+        "| channels | sweep peak roll/pitch/yaw (°) | translation | start error r/p/y (°) | end error r/p/y (°) | end rotation (°) | end translation (mm) | time (s) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for (name, channels) in [
+        ("intensity / image", MiChannels::Intensity),
+        ("ring edges / image gradient", MiChannels::Edges),
+    ] {
+        let scene = sample.scene(channels, gradient_sigma);
+        let objective = match MutualInformation::new(sample.camera, vec![scene]) {
+            Ok(o) => {
+                // The points that can be seen near the start (image widened by 25 %).
+                // `RIGCAL_MI_MARGIN=-0.15` keeps only the inner 70 % of the image at the
+                // start, a point set fixed for every pose within ~4° (no overlap bias); on
+                // this scan that moves the peaks further from the reference.
+                let margin = std::env::var("RIGCAL_MI_MARGIN")
+                    .ok()
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(0.25);
+                let mut o = o.restricted_to_view(&start, margin);
+                // Optionally a point that leaves the image counts as "no edge there"
+                // (gradient 0). Off by default: on this scan it biases pitch to the bound
+                // (non-edge points leaving the image raise MI).
+                if channels == MiChannels::Edges
+                    && std::env::var_os("RIGCAL_MI_ZERO_OUTSIDE").is_some()
+                {
+                    o.outside_value = Some(0.0);
+                }
+                o
+            }
+            Err(e) => {
+                eprintln!("{name}: {e}");
+                continue;
+            }
+        };
+        let mut peaks = [0.0; 3];
+        for (axis, peak) in peaks.iter_mut().enumerate() {
+            let mut best = (f64::NEG_INFINITY, 0.0);
+            for k in -80..=80 {
+                let mut rpy = [0.0; 3];
+                rpy[axis] = k as f64 * 0.05;
+                let pose = t_ref.compose(&SE3::from_xyz_rpy_deg([0.0; 3], rpy));
+                if let Ok(e) = objective.evaluate(&pose, false)
+                    && e.mi > best.0
+                {
+                    best = (e.mi, rpy[axis]);
+                }
+            }
+            *peak = best.1;
+        }
+        for (grid, rotation_only) in [(false, false), (false, true), (true, true)] {
+            let options = MiRefineOptions {
+                rotation_only,
+                blur_px: blur_px.clone(),
+                ..MiRefineOptions::default()
+            };
+            let t0 = std::time::Instant::now();
+            let refined = if grid {
+                // Coarse to fine: rotation grids at decreasing blur, then the ascent.
+                rotation_grid_search(&objective, &start, 4.5, 1.5, 24.0)
+                    .and_then(|(p, _)| rotation_grid_search(&objective, &p, 1.0, 0.5, 8.0))
+                    .and_then(|(p, _)| refine_mi(&objective, &p, &options))
+            } else {
+                refine_mi(&objective, &start, &options)
+            };
+            match refined {
+                Ok(r) => {
+                    let (s, _, _) = errors(&t_ref, &start);
+                    let (e, angle, trans) = errors(&t_ref, &r.t_cam_lidar);
+                    println!(
+                        "| {name} | {:+.2} / {:+.2} / {:+.2} | {} | {:+.2} / {:+.2} / {:+.2} | {:+.3} / {:+.3} / {:+.3} | {angle:.3} | {trans:.1} | {:.2} |",
+                        peaks[0],
+                        peaks[1],
+                        peaks[2],
+                        match (grid, rotation_only) {
+                            (true, _) => "held, grid first",
+                            (false, true) => "held",
+                            (false, false) => "free",
+                        },
+                        s[0],
+                        s[1],
+                        s[2],
+                        e[0],
+                        e[1],
+                        e[2],
+                        t0.elapsed().as_secs_f64()
+                    );
+                }
+                Err(e) => println!("| {name} | refinement failed: {e} |"),
             }
         }
-        Err(e) => println!("single start failed: {e}"),
-    }
-    let t0 = std::time::Instant::now();
-    match multi_start_mi(&objective, &start, 24, 4.0, 0.05, &options) {
-        Ok((best, all)) => {
-            let e1 = err(&best.t_cam_lidar);
-            println!(
-                "multi-start (24 + 1 starts within ±4°, ±5 cm): best MI {:.5}: rotation {:.3}°, translation {:.1} mm, {:.2} s",
-                best.mi,
-                e1.0,
-                e1.1,
-                t0.elapsed().as_secs_f64()
-            );
-            let mut errs: Vec<f64> = all.iter().map(|r| err(&r.t_cam_lidar).0).collect();
-            errs.sort_by(f64::total_cmp);
-            println!(
-                "  rotation errors of all {} ends: {:?}",
-                errs.len(),
-                errs.iter()
-                    .map(|e| (e * 100.0).round() / 100.0)
-                    .collect::<Vec<_>>()
-            );
-        }
-        Err(e) => println!("multi-start failed: {e}"),
     }
 }

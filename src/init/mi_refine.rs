@@ -163,6 +163,48 @@ fn ascend(
     Ok((pose, record, eval))
 }
 
+/// Exhaustive search over rotations about the lidar axes (OpenCalib's brute-force search):
+/// evaluates MI on the maps blurred by `blur_px` at `guess ⊕ (0, R(roll, pitch, yaw))` for
+/// every roll, pitch, yaw in `{−n·step, …, 0, …, n·step}` degrees, `n = ⌊half_range/step⌋`
+/// (at most 41 values per axis), and returns the best pose and its MI. The translation is
+/// kept. A grid finds the right basin where a gradient ascent from a start several blur
+/// widths away cannot; refine the result with [`refine_mi`]. Ties keep the earlier grid
+/// point, so the result is deterministic.
+pub fn rotation_grid_search(
+    objective: &MutualInformation,
+    guess: &SE3,
+    half_range_deg: f64,
+    step_deg: f64,
+    blur_px: f64,
+) -> Result<(SE3, f64), MiError> {
+    let level = blurred(objective, blur_px);
+    let n = if step_deg > 0.0 && half_range_deg.is_finite() {
+        ((half_range_deg / step_deg).floor().max(0.0) as i64).min(20)
+    } else {
+        0
+    };
+    let mut best: Option<(SE3, f64)> = None;
+    let mut last_error = None;
+    for i in -n..=n {
+        for j in -n..=n {
+            for k in -n..=n {
+                let rpy = [
+                    i as f64 * step_deg,
+                    j as f64 * step_deg,
+                    k as f64 * step_deg,
+                ];
+                let pose = guess.compose(&SE3::from_xyz_rpy_deg([0.0; 3], rpy));
+                match level.evaluate(&pose, false) {
+                    Ok(e) if best.as_ref().is_none_or(|b| e.mi > b.1) => best = Some((pose, e.mi)),
+                    Ok(_) => {}
+                    Err(e) => last_error = Some(e),
+                }
+            }
+        }
+    }
+    best.ok_or(last_error.unwrap_or(MiError::TooFewPoints { used: 0 }))
+}
+
 /// The `n`-th point of the 6-D R₆ low-discrepancy sequence (Roberts, 2018) in `[0, 1)⁶`:
 /// deterministic, evenly spread start offsets without a random generator.
 pub fn r6_point(n: usize) -> [f64; 6] {
@@ -227,6 +269,24 @@ mod tests {
             assert!((mean - 0.5).abs() < 0.05, "axis {j} mean {mean}");
             assert!(pts.iter().all(|p| (0.0..1.0).contains(&p[j])));
         }
+    }
+
+    /// The grid lands on the grid point nearest the truth, 2° off on every axis.
+    #[test]
+    fn rotation_grid_finds_the_basin() {
+        let truth = SE3::from_xyz_rpy_deg([0.1, -0.05, 0.02], [-90.0, 0.0, -90.0]);
+        let mi = crate::graph::factors::mutual_information::tests::synthetic_objective(9, &truth);
+        let start = truth.compose(&SE3::from_xyz_rpy_deg([0.0; 3], [2.0, -2.0, 2.0]));
+        let (pose, best) = rotation_grid_search(&mi, &start, 3.0, 1.0, 1.0).unwrap();
+        let err = truth
+            .rotation()
+            .inverse()
+            .compose(pose.rotation())
+            .angle()
+            .to_degrees();
+        assert!(err < 0.5, "grid result {err}° from the truth");
+        assert_eq!(pose.translation(), start.translation());
+        assert!(best > mi.evaluate(&start, false).unwrap().mi);
     }
 
     /// On a synthetic textured plane (where a rotation and a translation parallel to the

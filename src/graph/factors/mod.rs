@@ -6,6 +6,7 @@
 pub mod lidar_target_chain;
 pub mod line_reprojection;
 pub mod mutual_information;
+pub mod mutual_information_channels;
 pub mod mutual_information_cost;
 pub mod point_to_line;
 pub mod point_to_plane;
