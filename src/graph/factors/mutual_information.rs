@@ -403,6 +403,25 @@ pub(crate) mod tests {
     /// A synthetic scene: a smooth random texture on a plane 4 m in front of the camera, and
     /// lidar points on it whose intensity is a monotone function of the texture.
     fn scene(rng: &mut SplitMix64, t_cam_lidar: &SE3) -> (Camera, MiScene) {
+        scene_with_noise(rng, t_cam_lidar, 0.02)
+    }
+
+    /// [`scene`] with intensity noise of standard deviation `noise` (0: noise-free).
+    pub(crate) fn scene_with_noise(
+        rng: &mut SplitMix64,
+        t_cam_lidar: &SE3,
+        noise: f64,
+    ) -> (Camera, MiScene) {
+        scene_with(rng, t_cam_lidar, noise, 4000)
+    }
+
+    /// [`scene_with_noise`] with `n_points` lidar points.
+    pub(crate) fn scene_with(
+        rng: &mut SplitMix64,
+        t_cam_lidar: &SE3,
+        noise: f64,
+        n_points: usize,
+    ) -> (Camera, MiScene) {
         let camera = Camera::from_kalibr(
             "pinhole-radtan",
             &[400.0, 400.0, 159.5, 119.5, -0.05, 0.01, 0.0, 0.0, 0.0],
@@ -442,11 +461,12 @@ pub(crate) mod tests {
         let t_lidar_cam = t_cam_lidar.inverse();
         let mut points = Vec::new();
         let mut intensities = Vec::new();
-        for _ in 0..4000 {
+        for _ in 0..n_points {
             let (x, y) = (rng.uniform(-1.4, 1.4), rng.uniform(-1.0, 1.0));
             points.push(t_lidar_cam.act(&Vector3::new(x, y, 4.0)));
             let t = texture(x, y);
-            intensities.push((t * t + 0.02 * rng.normal()).clamp(0.0, 1.0));
+            let n = rng.normal();
+            intensities.push((t * t + noise * n).clamp(0.0, 1.0));
         }
         (
             camera,
@@ -505,6 +525,72 @@ pub(crate) mod tests {
             ),
             Err(MiError::TooFewPoints { .. })
         ));
+    }
+
+    /// No bias in the estimator: on noise-free data (intensity a monotone function of the
+    /// map) the maximiser of the unblurred objective is the truth to 0.025° on every axis
+    /// (0.17 px at f = 400 px). With 4000 points the finite-sample offset measured 0.02° on
+    /// one axis (see [`maximiser_with_many_points`] for why that is spread, not bias). A
+    /// one-sided Parzen window, a pose-dependent histogram normalisation or projections
+    /// rounded to pixels would each move it further.
+    #[test]
+    fn noise_free_maximiser_is_the_truth() {
+        let mut rng = SplitMix64(11);
+        let truth = SE3::from_xyz_rpy_deg([0.1, -0.05, 0.02], [-90.0, 0.0, -90.0]);
+        let (camera, s) = scene_with_noise(&mut rng, &truth, 0.0);
+        let mi = MutualInformation::new(camera, vec![s]).unwrap();
+        for axis in 0..3 {
+            let at = |deg: f64| {
+                let mut xi = Vector6::zeros();
+                xi[3 + axis] = deg.to_radians();
+                mi.evaluate(&truth.compose(&SE3::exp(&xi)), false)
+                    .unwrap()
+                    .mi
+            };
+            let best = (-20..=20)
+                .map(|k| k as f64 * 0.005)
+                .max_by(|a, b| at(*a).total_cmp(&at(*b)))
+                .unwrap();
+            assert!(
+                best.abs() <= 0.025,
+                "axis {axis}: MI peaks {best}° from the truth"
+            );
+        }
+    }
+
+    /// The noise-free maximiser with 10× the points (`cargo test --lib -- --ignored
+    /// maximiser_with_many_points`, ~1 min in debug): the rotation peaks within 0.015° on
+    /// every axis. Measured (0.0025° grid): seeds 11 / 12 / 13 give
+    /// `[0.0025, 0.0125, −0.01]`, `[0.005, 0, −0.0025]`, `[0.0025, 0.01, 0.0025]` degrees,
+    /// against `[0, 0.02, −0.0075]` and `[0.0025, −0.02, −0.0025]` with 4000 points: the
+    /// offset shrinks with the point count and changes sign with the seed, so it is the
+    /// estimator's finite-sample spread, not a bias.
+    #[test]
+    #[ignore]
+    fn maximiser_with_many_points() {
+        let truth = SE3::from_xyz_rpy_deg([0.1, -0.05, 0.02], [-90.0, 0.0, -90.0]);
+        for seed in [11, 12, 13] {
+            let mut rng = SplitMix64(seed);
+            let (camera, s) = scene_with(&mut rng, &truth, 0.0, 40_000);
+            let mi = MutualInformation::new(camera, vec![s]).unwrap();
+            for axis in 0..3 {
+                let at = |deg: f64| {
+                    let mut xi = Vector6::zeros();
+                    xi[3 + axis] = deg.to_radians();
+                    mi.evaluate(&truth.compose(&SE3::exp(&xi)), false)
+                        .unwrap()
+                        .mi
+                };
+                let best = (-20..=20)
+                    .map(|k| k as f64 * 0.0025)
+                    .max_by(|a, b| at(*a).total_cmp(&at(*b)))
+                    .unwrap();
+                assert!(
+                    best.abs() <= 0.015,
+                    "seed {seed} axis {axis}: peak at {best}°"
+                );
+            }
+        }
     }
 
     #[test]
