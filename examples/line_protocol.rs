@@ -45,8 +45,8 @@ use nalgebra::{DVector, Matrix3};
 use rigcal::geometry::SE3;
 use rigcal::geometry::camera::CameraModelKind;
 use rigcal::init::{
-    CameraInit, CameraInitReport, IntrinsicsMethod, RefineOptions, init_camera, pose_from_lines,
-    refine_camera,
+    CameraInit, CameraInitReport, DistortionInit, IntrinsicsMethod, RefineOptions, init_camera,
+    pose_from_lines, refine_camera,
 };
 use rigcal::rng::SplitMix64;
 use rigcal::testing::line_scene::{FOCAL_PX, PRINCIPAL_POINT, RESOLUTION, random_view};
@@ -148,6 +148,7 @@ fn run(variant: &Variant, sigma: f64, trials: usize, seed: u64) -> Row {
                         views: 0,
                         max_abs_skew: 0.0,
                     },
+                    distortion: DistortionInit::Zero,
                     views: Vec::new(),
                 },
             })

@@ -7,10 +7,13 @@
 //!    Non-planar targets: the 3×4 DLT of every view with ≥ 6 lines ([`projection_from_lines`]),
 //!    each `K` taken apart, and the per-coordinate median of `fx, fy, cx, cy` over the views
 //!    (robust to one bad view). The skew of the DLT's `K` is dropped (the models have none).
-//! 2. **Distortion** starts at zero (LECalib's default); the bundle adjustment
-//!    ([`super::refine_camera()`]) estimates it.
-//! 3. **Poses.** Every view's `T_cam_target` with `K` fixed ([`pose_from_lines`]); a view that
+//! 2. **Poses.** Every view's `T_cam_target` with `K` fixed ([`pose_from_lines`]); a view that
 //!    cannot be posed gets `None` and its reason in the report.
+//! 3. **Distortion** (models with radial coefficients): `k1, k2` by the linear plumb-line
+//!    solve of [`radial_distortion_step`] (undistorted lines straight) given `K`, then `K` and the poses again from
+//!    the pixels undistorted with it, [`DISTORTION_ROUNDS`] times. The result is kept only
+//!    when it lowers the line RMS; otherwise the distortion starts at zero (LECalib's
+//!    default). The bundle adjustment ([`super::refine_camera()`]) refines it.
 //!
 //! Pixels follow OpenCV (the centre of the top-left pixel is (0, 0)).
 
@@ -18,6 +21,9 @@ use std::fmt;
 
 use nalgebra::{DVector, Matrix3};
 
+use super::distortion_init::{
+    K1_INDEX, has_radial_distortion, radial_distortion_step, undistort_views,
+};
 use super::iac::{IacModel, intrinsics_from_homographies};
 use super::line_dlt::{MIN_LINES_NON_PLANAR, projection_from_lines};
 use super::line_homography::{MIN_LINES_PLANAR, homography_from_lines};
@@ -66,6 +72,8 @@ pub enum ViewInit {
 pub struct CameraInitReport {
     /// How `K` was obtained.
     pub method: IntrinsicsMethod,
+    /// How the distortion was obtained.
+    pub distortion: DistortionInit,
     /// One entry per view.
     pub views: Vec<ViewInit>,
 }
@@ -85,7 +93,21 @@ impl fmt::Display for CameraInitReport {
                 "intrinsics: median of {views} per-view 3x4 DLTs (largest dropped skew {max_abs_skew:.2} px)"
             )?,
         }
-        writeln!(f, "distortion: zero (estimated by the bundle adjustment)")?;
+        match &self.distortion {
+            DistortionInit::Zero => {
+                writeln!(f, "distortion: zero (estimated by the bundle adjustment)")?
+            }
+            DistortionInit::Linear {
+                k1,
+                k2,
+                rounds,
+                rms_zero_px,
+                rms_px,
+            } => writeln!(
+                f,
+                "distortion: linear k1 = {k1:.5}, k2 = {k2:.5} ({rounds} rounds; line RMS {rms_zero_px:.3} px with zero distortion, {rms_px:.3} px with it)"
+            )?,
+        }
         for (i, v) in self.views.iter().enumerate() {
             match v {
                 ViewInit::Posed { lines, rms_px } => {
@@ -101,8 +123,8 @@ impl fmt::Display for CameraInitReport {
 /// The result of [`init_camera`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct CameraInit {
-    /// `[fx, fy, cx, cy, distortion…]` in the Kalibr order of the requested model (distortion
-    /// zero).
+    /// `[fx, fy, cx, cy, distortion…]` in the Kalibr order of the requested model (`k1, k2`
+    /// from the linear solve or zero, the other distortion coefficients zero).
     pub params: DVector<f64>,
     /// `T_cam_target` per view (`None`: the view could not be posed, see the report).
     pub poses: Vec<Option<SE3>>,
@@ -146,20 +168,45 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
-/// Intrinsics and every view's target pose from matched lines (see the module docs).
-/// `views[i]` are the line correspondences of view `i`; `planar` says whether every model
-/// line lies in the target's `z = 0` plane; `resolution = [width, height]`.
-///
-/// Errors when no view gives intrinsics: the error of the first view that failed (e.g.
-/// [`LineInitError::TooFewLines`] with how many lines it had), or the IAC's error.
-pub fn init_camera(
+/// How the distortion was initialised.
+#[derive(Clone, Debug, PartialEq)]
+pub enum DistortionInit {
+    /// Zero: the model has no radial coefficients, or the linear solve did not lower the
+    /// line RMS (the bundle adjustment estimates the distortion).
+    Zero,
+    /// `k1, k2` from [`radial_distortion_step`] (lines with three or more points), alternated
+    /// `rounds` times with re-estimating `K` and the poses from the undistorted pixels.
+    Linear {
+        /// The estimated `k1`.
+        k1: f64,
+        /// The estimated `k2`.
+        k2: f64,
+        /// Linear solves made.
+        rounds: usize,
+        /// Line RMS (px) over the posed views with zero distortion.
+        rms_zero_px: f64,
+        /// Line RMS (px) with the estimated distortion (undistorted pixels).
+        rms_px: f64,
+    },
+}
+
+/// Most rounds of the distortion–`K` alternation in [`init_camera`] (each: one linear
+/// distortion step, then `K` and the poses again); the alternation stops earlier once a
+/// step changes `k1` by less than [`DISTORTION_STEP_TOLERANCE`].
+pub const DISTORTION_ROUNDS: usize = 3;
+
+/// A distortion step changing `k1` by less than this ends the alternation of
+/// [`init_camera`].
+pub const DISTORTION_STEP_TOLERANCE: f64 = 1e-4;
+
+/// `K` from the views (module docs, step 1).
+fn linear_k(
     views: &[Vec<LineObservation>],
     planar: bool,
     resolution: [u32; 2],
-    kind: CameraModelKind,
-) -> Result<CameraInit, LineInitError> {
+) -> Result<(Matrix3<f64>, IntrinsicsMethod), LineInitError> {
     let mut first_error = None;
-    let k = if planar {
+    let (k, method) = if planar {
         let mut hs = Vec::new();
         for v in views {
             match homography_from_lines(v) {
@@ -214,7 +261,6 @@ pub fn init_camera(
             },
         )
     };
-    let (k, method) = k;
     if !(k[(0, 0)] > 0.0 && k[(1, 1)] > 0.0 && k.iter().all(|x| x.is_finite())) {
         return Err(LineInitError::NoIntrinsics(format!(
             "estimated focal lengths fx = {}, fy = {} are not positive and finite",
@@ -222,36 +268,135 @@ pub fn init_camera(
             k[(1, 1)]
         )));
     }
-    let mut poses = Vec::with_capacity(views.len());
-    let mut reports = Vec::with_capacity(views.len());
-    for v in views {
-        match pose_from_lines(&k, v, planar) {
-            Ok(t) => {
-                reports.push(ViewInit::Posed {
+    Ok((k, method))
+}
+
+/// Every view's pose with `K` fixed, and its report (module docs, step 3).
+fn pose_views(
+    k: &Matrix3<f64>,
+    views: &[Vec<LineObservation>],
+    planar: bool,
+) -> (Vec<Option<SE3>>, Vec<ViewInit>) {
+    views
+        .iter()
+        .map(|v| match pose_from_lines(k, v, planar) {
+            Ok(t) => (
+                Some(t),
+                ViewInit::Posed {
                     lines: v.len(),
-                    rms_px: line_rms_px(&k, v, &t),
-                });
-                poses.push(Some(t));
-            }
-            Err(e) => {
-                reports.push(ViewInit::Skipped(e));
-                poses.push(None);
-            }
-        }
+                    rms_px: line_rms_px(k, v, &t),
+                },
+            ),
+            Err(e) => (None, ViewInit::Skipped(e)),
+        })
+        .unzip()
+}
+
+/// RMS over the posed views of [`line_rms_px`] (weighted by points); `None` without a posed
+/// view with points.
+fn posed_rms_px(
+    k: &Matrix3<f64>,
+    views: &[Vec<LineObservation>],
+    poses: &[Option<SE3>],
+) -> Option<f64> {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (v, t) in views.iter().zip(poses) {
+        let Some(t) = t else { continue };
+        let m: usize = v.iter().map(|o| o.points.len()).sum();
+        sum += line_rms_px(k, v, t).powi(2) * m as f64;
+        n += m;
     }
-    let mut params = DVector::zeros(kind.num_params());
+    (n > 0).then(|| (sum / n as f64).sqrt())
+}
+
+fn set_k(params: &mut DVector<f64>, k: &Matrix3<f64>) {
     params[0] = k[(0, 0)];
     params[1] = k[(1, 1)];
     params[2] = k[(0, 2)];
     params[3] = k[(1, 2)];
-    Ok(CameraInit {
-        params,
+}
+
+/// Intrinsics and every view's target pose from matched lines (see the module docs).
+/// `views[i]` are the line correspondences of view `i`; `planar` says whether every model
+/// line lies in the target's `z = 0` plane; `resolution = [width, height]`.
+///
+/// Errors when no view gives intrinsics: the error of the first view that failed (e.g.
+/// [`LineInitError::TooFewLines`] with how many lines it had), or the IAC's error.
+pub fn init_camera(
+    views: &[Vec<LineObservation>],
+    planar: bool,
+    resolution: [u32; 2],
+    kind: CameraModelKind,
+) -> Result<CameraInit, LineInitError> {
+    let (k, method) = linear_k(views, planar, resolution)?;
+    let (poses, reports) = pose_views(&k, views, planar);
+    let mut params = DVector::zeros(kind.num_params());
+    set_k(&mut params, &k);
+    let zero = CameraInit {
+        params: params.clone(),
         poses,
         report: CameraInitReport {
             method,
+            distortion: DistortionInit::Zero,
             views: reports,
         },
-    })
+    };
+    if !has_radial_distortion(kind) {
+        return Ok(zero);
+    }
+    let Some(rms_zero_px) = posed_rms_px(&k, views, &zero.poses) else {
+        return Ok(zero);
+    };
+    // Alternate: k1, k2 from the current K and poses; K and poses from the undistorted pixels.
+    let mut current = zero.clone();
+    let mut rounds = 0;
+    let mut rms_px = rms_zero_px;
+    for _ in 0..DISTORTION_ROUNDS {
+        let Ok(Some(delta)) = radial_distortion_step(&params, kind, views) else {
+            break;
+        };
+        let mut next = params.clone();
+        next[K1_INDEX] += delta[0];
+        next[K1_INDEX + 1] += delta[1];
+        let Ok(undistorted) = undistort_views(&next, kind, views) else {
+            break;
+        };
+        let Ok((k, method)) = linear_k(&undistorted, planar, resolution) else {
+            break;
+        };
+        let (poses, reports) = pose_views(&k, &undistorted, planar);
+        set_k(&mut next, &k);
+        // The RMS of this round's undistorted pixels under this round's K and poses.
+        let Some(rms) = posed_rms_px(&k, &undistorted, &poses) else {
+            break;
+        };
+        rounds += 1;
+        params = next;
+        rms_px = rms;
+        current = CameraInit {
+            params: params.clone(),
+            poses,
+            report: CameraInitReport {
+                method,
+                distortion: DistortionInit::Zero,
+                views: reports,
+            },
+        };
+        if delta[0].abs() < DISTORTION_STEP_TOLERANCE {
+            break;
+        }
+    }
+    if rounds == 0 || rms_px.partial_cmp(&rms_zero_px) != Some(std::cmp::Ordering::Less) {
+        return Ok(zero);
+    }
+    current.report.distortion = DistortionInit::Linear {
+        k1: params[K1_INDEX],
+        k2: params[K1_INDEX + 1],
+        rounds,
+        rms_zero_px,
+        rms_px,
+    };
+    Ok(current)
 }
 
 fn no_views(first_error: Option<LineInitError>, needed: usize) -> LineInitError {

@@ -224,7 +224,12 @@ fn init_camera_recovers_k_and_poses_from_several_views() {
             "planar {planar}: {}",
             init.k()
         );
-        assert!(init.params.rows_range(4..).iter().all(|&d| d == 0.0));
+        // Zero distortion: the linear solve finds none (or is not kept).
+        assert!(
+            init.params.rows_range(4..).iter().all(|&d| d.abs() < 1e-9),
+            "{}",
+            init.params
+        );
         assert!(init.poses[2].is_none());
         assert!(matches!(
             init.report.views[2],

@@ -19,6 +19,7 @@ pub use pose_terms::PoseTerms;
 
 pub mod camera_init;
 pub mod camera_lines;
+pub mod distortion_init;
 mod dlt_support;
 pub mod iac;
 pub mod line_dlt;
@@ -26,17 +27,24 @@ pub mod line_homography;
 pub mod line_init_error;
 pub mod pose_from_lines;
 pub mod refine_camera;
+pub mod weak_intrinsics;
 
-pub use camera_init::{CameraInit, CameraInitReport, IntrinsicsMethod, ViewInit, init_camera};
+pub use camera_init::{
+    CameraInit, CameraInitReport, DistortionInit, IntrinsicsMethod, ViewInit, init_camera,
+};
 pub use camera_lines::LineObservation;
+pub use distortion_init::{radial_distortion_step, undistort_views};
 pub use iac::{IacEstimate, IacModel, intrinsics_from_homographies};
 pub use line_dlt::{ProjectionInit, decompose_projection, projection_from_lines, rq_decomposition};
 pub use line_homography::{homography_from_lines, pose_from_homography};
 pub use line_init_error::LineInitError;
 pub use pose_from_lines::{pose_from_lines, refine_pose};
 pub use refine_camera::{CameraRefinement, RefineOptions, refine_camera};
+pub use weak_intrinsics::{WeakDirection, WeakIntrinsics, WeakIntrinsicsOptions, weak_intrinsics};
 
 pub use target_model::{DirectionGroup, ModelSymmetry, TargetModel};
 
+#[cfg(test)]
+mod degenerate_and_distortion_tests;
 #[cfg(test)]
 mod line_init_tests;

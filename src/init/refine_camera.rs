@@ -14,10 +14,13 @@
 //! `outlier_sigmas · max(σ̂, min_outlier_scale_px)` is dropped; if any was, the problem is
 //! rebuilt from the solution and solved again. The covariance of the intrinsics
 //! ([`crate::solve::covariance()`]) is taken at the final solution with the a-priori `σ`;
-//! the observability check's warnings name weakly constrained intrinsics.
+//! the observability check's warnings name weakly constrained intrinsics, and
+//! [`weak_intrinsics()`] names the pinhole intrinsics the lines leave weakly observed in
+//! pixels (e.g. "all observed lines are near-parallel (…): fy and cy are weakly observed").
 
 use nalgebra::{DMatrix, DVector};
 
+use super::weak_intrinsics::{WeakIntrinsics, WeakIntrinsicsOptions, weak_intrinsics};
 use super::{CameraInit, LineInitError, LineObservation};
 use crate::geometry::SE3;
 use crate::geometry::camera::CameraModelKind;
@@ -47,6 +50,9 @@ pub struct RefineOptions {
     pub fixed_intrinsics: Vec<usize>,
     /// Solver options. Default [`SolverOptions::default`].
     pub solver: SolverOptions,
+    /// When a pinhole intrinsic counts as weakly observed. Default
+    /// [`WeakIntrinsicsOptions::default`].
+    pub weak: WeakIntrinsicsOptions,
 }
 
 impl Default for RefineOptions {
@@ -58,6 +64,7 @@ impl Default for RefineOptions {
             min_outlier_scale_px: 0.05,
             fixed_intrinsics: Vec::new(),
             solver: SolverOptions::default(),
+            weak: WeakIntrinsicsOptions::default(),
         }
     }
 }
@@ -77,8 +84,12 @@ pub struct CameraRefinement {
     pub rms_px: f64,
     /// Covariance of `params` (with the a-priori `sigma_px`), or why it is not available.
     pub covariance: Result<DMatrix<f64>, CovarianceError>,
-    /// Observability warnings about weakly constrained intrinsics (empty when none).
+    /// Observability warnings about weakly constrained intrinsics (empty when none): the
+    /// solver's correlation analysis and, first, [`CameraRefinement::weak_intrinsics`]'s.
     pub warnings: Vec<String>,
+    /// The pinhole intrinsics the kept lines leave weakly observed (`None` when the
+    /// covariance is not available or fewer than two pinhole coordinates are free).
+    pub weak_intrinsics: Option<WeakIntrinsics>,
 }
 
 /// The intrinsics key of the one camera.
@@ -246,7 +257,7 @@ pub fn refine_camera(
     // With every intrinsic held there is nothing to take a covariance of (and the solver's
     // eigen-analysis must not see an empty matrix).
     let all_fixed = (0..kind.num_params()).all(|i| options.fixed_intrinsics.contains(&i));
-    let (covariance, warnings) = if all_fixed {
+    let (covariance, mut warnings) = if all_fixed {
         (Err(CovarianceError::NotEstimated(ik)), Vec::new())
     } else {
         let c = covariance(
@@ -261,6 +272,19 @@ pub fn refine_camera(
         (c, w)
     };
     let (params, mut poses) = current(&built.problem, views.len())?;
+    let weak = covariance.as_ref().ok().and_then(|c| {
+        let kept = || built.lines.iter().map(|&(v, i)| &views[v][i]);
+        weak_intrinsics(
+            &params,
+            c,
+            kept().flat_map(|o| &o.points),
+            kept().map(|o| &o.model),
+            &options.weak,
+        )
+    });
+    if let Some(w) = weak.as_ref().and_then(WeakIntrinsics::warning) {
+        warnings.insert(0, w);
+    }
     for (p, i) in poses.iter_mut().zip(&init.poses) {
         if i.is_none() {
             *p = None;
@@ -274,5 +298,6 @@ pub fn refine_camera(
         rms_px,
         covariance,
         warnings,
+        weak_intrinsics: weak,
     })
 }

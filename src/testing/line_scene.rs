@@ -12,6 +12,7 @@
 use nalgebra::{Matrix3, Vector2, Vector3};
 
 use super::rng::SplitMix64;
+use crate::geometry::camera::{Camera, CameraModel};
 use crate::geometry::{SE3, SO3};
 use crate::init::LineObservation;
 
@@ -135,4 +136,39 @@ pub fn random_view_at(
         model,
         endpoints_px,
     }
+}
+
+/// Observations of the model lines `model` (target frame, m) in every view `t_cam_target`
+/// by `camera`, distortion included: `samples ≥ 2` evenly spaced points of each line
+/// (endpoints included) with independent `N(0, sigma_px²)` noise on each coordinate. A line
+/// with a point behind the camera is left out of its view.
+pub fn observe_lines(
+    camera: &Camera,
+    model: &[[Vector3<f64>; 2]],
+    t_cam_target: &[SE3],
+    samples: usize,
+    sigma_px: f64,
+    rng: &mut SplitMix64,
+) -> Vec<Vec<LineObservation>> {
+    let samples = samples.max(2);
+    t_cam_target
+        .iter()
+        .map(|t| {
+            model
+                .iter()
+                .filter_map(|m| {
+                    let points: Option<Vec<Vector2<f64>>> = (0..samples)
+                        .map(|i| {
+                            let s = i as f64 / (samples - 1) as f64;
+                            let x = m[0] * (1.0 - s) + m[1] * s;
+                            camera
+                                .project(&t.act(&x))
+                                .map(|p| p + Vector2::new(rng.normal(), rng.normal()) * sigma_px)
+                        })
+                        .collect();
+                    points.map(|points| LineObservation { model: *m, points })
+                })
+                .collect()
+        })
+        .collect()
 }
