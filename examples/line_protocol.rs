@@ -6,8 +6,37 @@
 //! cargo run --release --example line_protocol [-- trials]
 //! ```
 //!
+//! **The seed paper's own setup** (LECalib's released MATLAB code,
+//! `github.com/Zibin6/line_based_event_camera_calib`, `simulated test/noise_test_both.m` with
+//! `func/gendata_both.m`, `func/DLT_planar.m`, `func/Optim_Lines_All.m`, `func/err_both.m`;
+//! read 2026-12-14): 640×480, fx = fy = 400 px, principal point at the image centre; 50
+//! endpoints = 25 lines per trial, **endpoints only** (no sampled points); each endpoint a
+//! pixel uniform over the whole image, back-projected to a depth **uniform in [5, 10]**
+//! (non-planar) or onto the plane of a uniformly random rotation `R` with translation `t`
+//! uniform in `[0, 2.5]³` (planar); the noise is `b·rand(2, n)`, i.e. **uniform in [0, b]**
+//! per coordinate (mean b/2, standard deviation 0.29·b) although the figure's axis reads
+//! "Gaussian image noise"; distortion `k1 = k2 = 0.1` in the data; the planar DLT takes the
+//! principal point at the image centre, then the LM frees `fx, fy, cx, cy`, the pose and
+//! `k1, k2` (**K is estimated, not known**); errors are the rotation angle, `|t − t̂| / |t|`
+//! with `t` the target origin in the camera, `|f − f̂| / f`, and **medians** over 1000 trials.
+//!
+//! Where the issue fixes the protocol it wins (1280×720, f = 1650 px, target 1–3 m,
+//! Gaussian σ, 100 trials); where it is silent the paper's choices are followed in the
+//! scored **non-planar (paper generator)** variant: endpoints only, each endpoint's depth
+//! uniform over the issue's 1–3 m (the paper's `[d_min, d_max]`), a uniformly random
+//! rotation, the target origin `t` uniform in `[0, d_min/2]³` = `[0, 0.5 m]³` (the paper's
+//! `min_depth/2·rand(3,1)`) so the translation error is normalised as in the paper, K
+//! estimated (DLT, then BA freeing `fx, fy, cx, cy`), medians. Not followed: the paper's
+//! distortion (the issue's protocol has none; endpoints alone observe it only through the
+//! model) and, for the planar variants, its generator (a uniformly random plane puts part of
+//! the back-projected points behind the camera — data only a projective DLT accepts), so the
+//! planar variants keep the tilted-plane generator below. The **paper noise model** variant
+//! repeats the paper-generator run with the paper code's uniform `[0, σ]` noise, the noise
+//! under which the seed's figures were most likely produced (unscored: the issue says σ).
+//!
 //! Variants:
-//! - **non-planar**: 25 lines with endpoints at depths within ±25 % of the target distance;
+//! - **non-planar (paper generator)**: as above; scored.
+//! - **non-planar, tilted generator**: 25 lines with endpoints at depths within ±25 % of the target distance;
 //!   the 3×4 DLT + RQ gives `K` and the pose; the bundle adjustment frees `fx, fy, cx, cy`
 //!   and the pose.
 //! - **planar**: 25 lines in a plane tilted 10–45°; one view's homography has 8 degrees of
@@ -31,25 +60,31 @@
 //!
 //! The `z_f` column is the median over trials of `|fx − f| / σ_fx`, σ from the bundle
 //! adjustment's covariance: about 0.674 when the estimator is efficient and its covariance
-//! honest. What the table shows (100 trials, measured 2026-12-14): with `K` unknown, one view
-//! reproduces the seed's error curve (non-planar at σ = 5 px: 2.0°, 4.6 %) but not half of it,
-//! and `z_f` ≈ 0.5–0.8 says that this is the information in one view — a single view pins the
-//! principal point only to tens of pixels (non-planar) and trades the focal length against the
-//! distance — not a weakness of the solver. With `K` known the pose errors are 3–25× below the
-//! seed's curve at every σ (the "K known" variants), so the seed's figures are likely pose
-//! errors with better-constrained intrinsics; its protocol does not say. Three non-planar
-//! views reach about half the seed's curve (σ = 5 px: 1.06°, 2.3 %); three planar views with
-//! tilts of 10–45° still leave the principal point loose (tens of pixels at σ ≥ 2 px).
+//! honest (with the paper's uniform noise it reads about 0.2: the BA is told σ, the noise's
+//! standard deviation is 0.29 σ). What the table shows (100 trials, `cargo run --release
+//! --example line_protocol`, measured 2026-12-14), BA medians at σ = 1 / 3 / 5 px:
+//! - scored **non-planar, paper generator**, Gaussian σ: 0.32° / 0.99° / 1.66°, 0.89 % /
+//!   2.57 % / 4.58 % — on the seed's curve, not half of it (FAIL at σ ≥ 0.5 px), with
+//!   `z_f` ≈ 0.6–0.8: the errors match the covariance, so this is the Cramér–Rao limit of one
+//!   view with `K` unknown at this field of view (42°×25°; the paper's 640×480 at f = 400 px
+//!   sees 77°×62°), not a weakness of the solver;
+//! - **paper noise model** (uniform [0, σ], the seed code's): 0.11° / 0.32° / 0.49°, 0.27 % /
+//!   0.84 % / 1.15 % — PASS at every σ, 2–5× below the seed's curve. The seed's figures were
+//!   most likely made under this noise, so at equal noise the refinement meets "half the
+//!   seed's error"; at the issue's Gaussian σ one view cannot;
+//! - **planar, pp known** (scored): about the seed's curve in rotation and 1–1.5× it in
+//!   translation (FAIL); with `K` known both variants are 3–25× below the curve (PASS); three
+//!   non-planar views reach about half of it (σ = 5 px: 1.06°, 2.43 %).
 
-use nalgebra::{DVector, Matrix3};
-use rigcal::geometry::SE3;
+use nalgebra::{DVector, Matrix3, Quaternion, UnitQuaternion, Vector2, Vector3};
 use rigcal::geometry::camera::CameraModelKind;
+use rigcal::geometry::{SE3, SO3};
 use rigcal::init::{
-    CameraInit, CameraInitReport, DistortionInit, IntrinsicsMethod, RefineOptions, init_camera,
-    pose_from_lines, refine_camera,
+    CameraInit, CameraInitReport, DistortionInit, IntrinsicsMethod, LineObservation, RefineOptions,
+    init_camera, pose_from_lines, refine_camera,
 };
 use rigcal::rng::SplitMix64;
-use rigcal::testing::line_scene::{FOCAL_PX, PRINCIPAL_POINT, RESOLUTION, random_view};
+use rigcal::testing::line_scene::{FOCAL_PX, LineScene, PRINCIPAL_POINT, RESOLUTION, random_view};
 
 const SIGMAS: [f64; 7] = [0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 5.0];
 const LINES: usize = 25;
@@ -95,8 +130,93 @@ struct Row {
     z_focal: f64,
 }
 
+/// How the views of a variant are drawn.
+#[derive(Clone, Copy, PartialEq)]
+enum Generator {
+    /// [`random_view`]: the target origin 1–3 m ahead, endpoints within ±25 % of it
+    /// (non-planar) or on a plane tilted 10–45°.
+    Tilted,
+    /// The seed paper's `gendata_both.m` on the issue's scale (module docs; non-planar only).
+    Paper,
+}
+
+/// The endpoint noise of a variant.
+#[derive(Clone, Copy, PartialEq)]
+enum Noise {
+    /// `N(0, σ²)` per coordinate (the issue).
+    Gaussian,
+    /// Uniform in `[0, σ]` per coordinate (the paper's code, `b·rand`).
+    UniformPaper,
+}
+
+/// The seed paper's non-planar generator at the issue's scale: every endpoint a pixel
+/// uniform over the image, back-projected to a depth uniform in `[D_MIN, D_MAX]`; a
+/// uniformly random rotation and the target origin uniform in `[0, D_MIN/2]³`.
+fn paper_view(rng: &mut SplitMix64, k: &Matrix3<f64>, num_lines: usize) -> LineScene {
+    const D_MIN: f64 = 1.0;
+    const D_MAX: f64 = 3.0;
+    // Uniform on SO(3): a normalised 4-D Gaussian quaternion.
+    let q = Quaternion::new(rng.normal(), rng.normal(), rng.normal(), rng.normal());
+    let rot = SO3::from_quaternion(UnitQuaternion::from_quaternion(q));
+    let t = Vector3::new(
+        rng.uniform(0.0, D_MIN / 2.0),
+        rng.uniform(0.0, D_MIN / 2.0),
+        rng.uniform(0.0, D_MIN / 2.0),
+    );
+    let t_cam_target = SE3::from_parts(rot, t);
+    let k_inv = k.try_inverse().expect("positive focal lengths");
+    let [w, h] = RESOLUTION.map(f64::from);
+    let mut endpoint = || {
+        let px = Vector2::new(rng.uniform(0.0, w), rng.uniform(0.0, h));
+        let d = rng.uniform(D_MIN, D_MAX);
+        (px, t_cam_target.inverse_act(&(k_inv * px.push(1.0) * d)))
+    };
+    let mut model = Vec::with_capacity(num_lines);
+    let mut endpoints_px = Vec::with_capacity(num_lines);
+    for _ in 0..num_lines {
+        let (pa, a) = endpoint();
+        let (pb, b) = endpoint();
+        model.push([a, b]);
+        endpoints_px.push([pa, pb]);
+    }
+    LineScene {
+        k: *k,
+        t_cam_target,
+        model,
+        endpoints_px,
+    }
+}
+
+/// The scene's endpoints observed under `noise` of scale `sigma`.
+fn observe(
+    scene: &LineScene,
+    noise: Noise,
+    sigma: f64,
+    rng: &mut SplitMix64,
+) -> Vec<LineObservation> {
+    match noise {
+        Noise::Gaussian => scene.observe(sigma, rng),
+        Noise::UniformPaper => scene
+            .model
+            .iter()
+            .zip(&scene.endpoints_px)
+            .map(|(m, e)| {
+                let points = e
+                    .iter()
+                    .map(|p| p + Vector2::new(rng.uniform(0.0, 1.0), rng.uniform(0.0, 1.0)) * sigma)
+                    .collect();
+                LineObservation::new(m[0], m[1], points)
+            })
+            .collect(),
+    }
+}
+
 /// One variant of the protocol.
 struct Variant {
+    /// How the views are drawn.
+    generator: Generator,
+    /// The endpoint noise.
+    noise: Noise,
     name: &'static str,
     planar: bool,
     pp_offset: [f64; 2],
@@ -114,6 +234,8 @@ fn run(variant: &Variant, sigma: f64, trials: usize, seed: u64) -> Row {
         pp_offset,
         k_known,
         views: num_views,
+        generator,
+        noise,
         ..
     } = *variant;
     let k = Matrix3::new(
@@ -135,10 +257,16 @@ fn run(variant: &Variant, sigma: f64, trials: usize, seed: u64) -> Row {
     let mut failures = 0;
     for _ in 0..trials {
         let scenes: Vec<_> = (0..num_views)
-            .map(|_| random_view(&mut rng, &k, planar, LINES))
+            .map(|_| match generator {
+                Generator::Tilted => random_view(&mut rng, &k, planar, LINES),
+                Generator::Paper => paper_view(&mut rng, &k, LINES),
+            })
             .collect();
         let scene = &scenes[0];
-        let views: Vec<_> = scenes.iter().map(|s| s.observe(sigma, &mut rng)).collect();
+        let views: Vec<_> = scenes
+            .iter()
+            .map(|s| observe(s, noise, sigma, &mut rng))
+            .collect();
         let init = if k_known {
             pose_from_lines(&k, &views[0], planar).map(|t| CameraInit {
                 params: DVector::from_vec(vec![k[(0, 0)], k[(1, 1)], k[(0, 2)], k[(1, 2)]]),
@@ -216,7 +344,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .unwrap_or(100);
     let variants = [
         Variant {
-            name: "non-planar (DLT + RQ; BA frees fx, fy, cx, cy)",
+            generator: Generator::Paper,
+            noise: Noise::Gaussian,
+            name: "non-planar, paper generator (depths uniform 1-3 m, random rotation, |t| as the paper; DLT + RQ; BA frees fx, fy, cx, cy)",
             planar: false,
             pp_offset: [0.0, 0.0],
             k_known: false,
@@ -224,6 +354,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             views: 1,
         },
         Variant {
+            generator: Generator::Paper,
+            noise: Noise::UniformPaper,
+            name: "non-planar, paper generator, paper noise model (uniform [0, sigma] per coordinate)",
+            planar: false,
+            pp_offset: [0.0, 0.0],
+            k_known: false,
+            scored: false,
+            views: 1,
+        },
+        Variant {
+            generator: Generator::Tilted,
+            noise: Noise::Gaussian,
+            name: "non-planar, tilted generator (origin 1-3 m, depths within 25 %; DLT + RQ; BA frees fx, fy, cx, cy)",
+            planar: false,
+            pp_offset: [0.0, 0.0],
+            k_known: false,
+            scored: false,
+            views: 1,
+        },
+        Variant {
+            generator: Generator::Tilted,
+            noise: Noise::Gaussian,
             name: "planar (1-view IAC, pp assumed = image centre = truth; BA holds cx, cy)",
             planar: true,
             pp_offset: [0.0, 0.0],
@@ -232,6 +384,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             views: 1,
         },
         Variant {
+            generator: Generator::Tilted,
+            noise: Noise::Gaussian,
             name: "planar, true pp off the centre by (12, -8) px (the assumption is wrong)",
             planar: true,
             pp_offset: [12.0, -8.0],
@@ -240,6 +394,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             views: 1,
         },
         Variant {
+            generator: Generator::Tilted,
+            noise: Noise::Gaussian,
             name: "non-planar, K known (pose only: linear + Gauss-Newton, then BA)",
             planar: false,
             pp_offset: [0.0, 0.0],
@@ -248,6 +404,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             views: 1,
         },
         Variant {
+            generator: Generator::Tilted,
+            noise: Noise::Gaussian,
             name: "planar, K known (pose only: homography + Gauss-Newton, then BA)",
             planar: true,
             pp_offset: [0.0, 0.0],
@@ -256,6 +414,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             views: 1,
         },
         Variant {
+            generator: Generator::Tilted,
+            noise: Noise::Gaussian,
             name: "non-planar, 3 views (K from the per-view DLT median; BA frees fx, fy, cx, cy)",
             planar: false,
             pp_offset: [0.0, 0.0],
@@ -264,6 +424,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             views: 3,
         },
         Variant {
+            generator: Generator::Tilted,
+            noise: Noise::Gaussian,
             name: "planar, 3 views (IAC, zero skew; BA frees fx, fy, cx, cy)",
             planar: true,
             pp_offset: [0.0, 0.0],
@@ -332,7 +494,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     println!(
-        "\nnon-planar and planar (pp known) variants: {}",
+        "\nscored variants (non-planar paper generator; planar, pp known): {}",
         if all_pass {
             "every σ PASS (at most half the seed's error after refinement)"
         } else {
