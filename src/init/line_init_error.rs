@@ -82,4 +82,16 @@ pub enum LineInitError {
     /// The one-camera refinement could not be run.
     #[error("refinement: {0}")]
     Refine(String),
+    /// A grey image whose buffer does not hold `width · height` values.
+    #[error("a {width}x{height} grey image needs {expected} values, the buffer has {got}")]
+    BadImage {
+        /// Columns.
+        width: usize,
+        /// Rows.
+        height: usize,
+        /// `width · height`.
+        expected: usize,
+        /// The buffer's length.
+        got: usize,
+    },
 }

@@ -22,6 +22,7 @@ pub mod camera_lines;
 pub mod distortion_init;
 mod dlt_support;
 pub mod iac;
+pub mod image_lines;
 pub mod line_dlt;
 pub mod line_homography;
 pub mod line_init_error;
@@ -35,6 +36,7 @@ pub use camera_init::{
 pub use camera_lines::LineObservation;
 pub use distortion_init::{radial_distortion_step, undistort_views};
 pub use iac::{IacEstimate, IacModel, intrinsics_from_homographies};
+pub use image_lines::camera_lines_from_image;
 pub use line_dlt::{ProjectionInit, decompose_projection, projection_from_lines, rq_decomposition};
 pub use line_homography::{homography_from_lines, pose_from_homography};
 pub use line_init_error::LineInitError;
