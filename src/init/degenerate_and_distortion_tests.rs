@@ -87,6 +87,10 @@ fn parallel_lines_warn_that_the_intrinsics_along_them_are_weak() {
         let init = init_at(&[918.0, 890.0, 650.0, 345.0], &truth);
         let r = refine_camera(&views, kind, &init, &options).expect("refines");
         let w = r.weak_intrinsics.as_ref().expect("covariance available");
+        eprintln!(
+            "{:?}: worst ratio {:.2}; {:?}",
+            weak, w.worst_ratio, r.warnings
+        );
         assert_eq!(w.weak_names(), weak.to_vec(), "{w:?}");
         let text = &r.warnings[0];
         assert!(
@@ -94,8 +98,9 @@ fn parallel_lines_warn_that_the_intrinsics_along_them_are_weak() {
                 && text.contains(&format!("{} and {} are weakly observed", weak[0], weak[1])),
             "{text}"
         );
-        // Not a confident wrong answer: the weak coordinates' σ is large (measured 42–147
-        // px for the vertical stripes) and covers their error.
+        // Not a confident wrong answer: the weak coordinates' σ is large (measured: σ fy =
+        // 155 px, σ cy = 42 px for the vertical stripes, σ fx = 133 px, σ cx = 38 px for the
+        // horizontal ones) and covers their error.
         let cov = r.covariance.as_ref().expect("covariance");
         for (i, name) in ["fx", "fy", "cx", "cy"].iter().enumerate() {
             let sigma = cov[(i, i)].sqrt();
@@ -132,6 +137,7 @@ fn crossing_lines_give_no_weak_intrinsics_warning() {
     };
     let r = refine_camera(&views, kind, &init, &options).expect("refines");
     let w = r.weak_intrinsics.as_ref().expect("covariance available");
+    eprintln!("crossing: worst ratio {:.2}; {w:?}", w.worst_ratio);
     assert!(w.directions.is_empty(), "{w:?}");
     assert!(w.line_spread_deg.expect("lines") > 80.0);
     assert!(r.warnings.is_empty(), "{:?}", r.warnings);

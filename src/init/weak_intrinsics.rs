@@ -7,10 +7,11 @@
 //! between the calibration parameters* only. Parallel lines are weak in another way: the
 //! observed points constrain only the image coordinate across the lines, and after the
 //! per-view poses are marginalised the intrinsics along the lines keep almost no
-//! information of their own — measured on five views of eight parallel lines (σ = 0.5 px):
-//! σ(fy) = 147 px, σ(cy) = 42 px against σ(fx) = 7 px, σ(cx) = 3.3 px, with every
-//! correlation coefficient below 0.45, so the normalised eigenvalues stay far above any
-//! threshold.
+//! information of their own — measured on five views of eight vertical stripes (σ = 0.5
+//! px, `init::degenerate_and_distortion_tests`): σ(fy) = 155 px, σ(cy) = 42 px against
+//! σ(fx) = 8.1 px, σ(cx) = 2.9 px, and in an exploratory run of the same kind every
+//! correlation coefficient between the intrinsics stayed below 0.45, so the normalised
+//! eigenvalues stay far above any threshold and the solver's check reports nothing.
 //!
 //! This check therefore works in image units. The marginal covariance `C` of the free
 //! pinhole coordinates `[fx, fy, cx, cy]` (distortion and poses marginalised) is scaled to
@@ -35,8 +36,9 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector2, Vector3};
 pub struct WeakIntrinsicsOptions {
     /// A direction is weak when its σ exceeds this many times the smallest marginal σ of a
     /// single free pinhole coordinate (both in pixels of image displacement). Default `5.0`
-    /// (measured: well-posed multi-view line calibrations give 1.5–2.5; five views of parallel
-    /// lines give 17).
+    /// ([`WeakIntrinsics::worst_ratio`] measured in `init::degenerate_and_distortion_tests`:
+    /// five views of eight parallel stripes give 20.6 (vertical) and 20.5 (horizontal), the
+    /// same views with four crossing lines added 1.7).
     pub weak_ratio: f64,
     /// The observed lines are called near-parallel when every model line's 3-D direction is
     /// within this angle (degrees) of their principal direction. Default `10.0`.
@@ -77,6 +79,10 @@ pub struct WeakIntrinsics {
     pub line_spread_deg: Option<f64>,
     /// The `parallel_deg` the spread was compared to.
     pub parallel_deg: f64,
+    /// σ of the least-known direction over the smallest marginal σ of a single free
+    /// coordinate (both px of image displacement); weak directions are those above
+    /// `weak_ratio`.
+    pub worst_ratio: f64,
 }
 
 const PINHOLE_NAMES: [&str; 4] = ["fx", "fy", "cx", "cy"];
@@ -205,6 +211,7 @@ pub fn weak_intrinsics<'a>(
     let eig = c.symmetric_eigen();
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let worst_ratio = eig.eigenvalues.max().max(0.0).sqrt() / best;
     let directions = order
         .into_iter()
         .map(|k| (eig.eigenvalues[k].max(0.0).sqrt(), k))
@@ -230,6 +237,7 @@ pub fn weak_intrinsics<'a>(
         sigma,
         line_spread_deg: line_direction_spread_deg(lines),
         parallel_deg: options.parallel_deg,
+        worst_ratio,
     })
 }
 
