@@ -179,6 +179,23 @@ fn linear_distortion_init_recovers_k1_and_shortens_the_bundle_adjustment() {
             panic!("planar {planar}: {}", linear.report);
         };
         assert!((k1 + 0.08).abs() < 0.01, "planar {planar}: k1 = {k1}");
+        let text = linear.report.to_string();
+        assert!(text.contains("distortion: linear k1 = -0.0"), "{text}");
+        // Endpoints alone carry no straightness information: the distortion starts at zero.
+        let endpoints: Vec<Vec<LineObservation>> = views
+            .iter()
+            .map(|v| {
+                v.iter()
+                    .map(|o| LineObservation {
+                        model: o.model,
+                        points: vec![o.points[0], o.points[o.points.len() - 1]],
+                    })
+                    .collect()
+            })
+            .collect();
+        let ends = init_camera(&endpoints, planar, RESOLUTION, kind).expect("five views");
+        assert_eq!(ends.report.distortion, DistortionInit::Zero);
+        assert!(ends.params.rows_range(4..).iter().all(|&d| d == 0.0));
         // The same data with the distortion started at zero.
         let plain = init_camera(&views, planar, RESOLUTION, CameraModelKind::PinholeNone)
             .expect("five views");
