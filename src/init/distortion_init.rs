@@ -30,7 +30,7 @@
 //! pixels; [`super::init_camera()`] therefore alternates this step with re-estimating `K`
 //! and the poses from the undistorted pixels.
 
-use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
+use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, Vector2};
 
 use super::{LineInitError, LineObservation};
 use crate::geometry::camera::{Camera, CameraModel, CameraModelKind};
@@ -89,19 +89,16 @@ pub fn radial_distortion_step(
             continue;
         }
         let mean = xs.iter().fold(Vector2::zeros(), |a, x| a + x) / m as f64;
-        let scatter = xs.iter().fold(Matrix2::zeros(), |a, x| {
-            let d = x - mean;
-            a + d * d.transpose()
-        });
-        let eig = scatter.symmetric_eigen();
-        let (kn, kd) = if eig.eigenvalues[0] <= eig.eigenvalues[1] {
-            (0, 1)
-        } else {
-            (1, 0)
+        // The total-least-squares line of the undistorted points, `n·x + c = 0`, `|n| = 1`.
+        let fitted = LineObservation {
+            model: o.model,
+            points: xs,
         };
-        let n: Vector2<f64> = eig.eigenvectors.column(kn).into_owned();
-        let d: Vector2<f64> = eig.eigenvectors.column(kd).into_owned();
-        let s = DVector::from_iterator(m, xs.iter().map(|x| n.dot(&(x - mean))));
+        let l = fitted.image_line(&Matrix3::identity());
+        let xs = fitted.points;
+        let n = Vector2::new(l.x, l.y);
+        let d = Vector2::new(-n.y, n.x);
+        let s = DVector::from_iterator(m, xs.iter().map(|x| n.dot(x) + l.z));
         let t = DVector::from_iterator(m, xs.iter().map(|x| d.dot(&(x - mean))));
         let mut g = DMatrix::from_fn(m, 2, |i, c| n.dot(&ds[i].column(c)));
         // Project out span{1, t}: 1 and t are orthogonal (t has zero mean).
