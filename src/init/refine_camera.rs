@@ -243,8 +243,8 @@ pub fn refine_camera(
         .fold((0.0, 0usize), |(s, n), r| (s + r * r, n + 1));
     let rms_px = if n == 0 { 0.0 } else { (sum / n as f64).sqrt() };
     let ik = intrinsics_key();
-    // With every intrinsic held there is nothing to take a covariance of (and the solver's
-    // eigen-analysis must not see an empty matrix).
+    // With every intrinsic held there is nothing to take a covariance of: say so rather
+    // than return a block of zeros.
     let all_fixed = (0..kind.num_params()).all(|i| options.fixed_intrinsics.contains(&i));
     let (covariance, warnings) = if all_fixed {
         (Err(CovarianceError::NotEstimated(ik)), Vec::new())

@@ -4,7 +4,8 @@
 //! The eliminated variables are removed by the Schur complement, so the calibration block of
 //! the covariance is `S⁻¹` with `S = H_CC − H_CE H_EE⁻¹ H_EC`; for an eliminated variable `e`
 //! it is `H_ee⁻¹ + H_ee⁻¹ H_eC S⁻¹ H_Ce H_ee⁻¹`. Constant variables and constant coordinates
-//! have zero covariance (rows and columns of zeros in the returned blocks).
+//! have zero covariance (rows and columns of zeros in the returned blocks); with every
+//! coordinate held the result is all zeros, not an error.
 //!
 //! Gauge freedoms must be removed by the problem (a constant pose, a prior): a
 //! rank-deficient `S` — an eigenvalue of the Jacobi-normalised `S` below
@@ -142,11 +143,19 @@ pub(crate) fn calibration_names(problem: &Problem, layout: &Layout) -> Vec<Strin
         .collect()
 }
 
+/// The eigen-decomposition of a Jacobi-normalised information matrix.
+pub(crate) struct NormalisedEigen {
+    /// Eigenvalues (unordered, as nalgebra returns them).
+    pub eigenvalues: DVector<f64>,
+    /// Unit eigenvectors, one per column.
+    pub eigenvectors: DMatrix<f64>,
+}
+
 /// `D^{-1/2} S D^{-1/2}` with `D = diag(S)` (coordinates with zero information keep scale 1),
-/// its eigen-decomposition, and the scales.
-pub(crate) fn normalised_eigen(
-    s: &DMatrix<f64>,
-) -> (SymmetricEigen<f64, nalgebra::Dyn>, DVector<f64>) {
+/// its eigen-decomposition, and the scales. An empty `S` (every coordinate held) gives empty
+/// results: nalgebra's `SymmetricEigen` panics on a `0 × 0` matrix, so it is never called
+/// with one.
+pub(crate) fn normalised_eigen(s: &DMatrix<f64>) -> (NormalisedEigen, DVector<f64>) {
     let n = s.nrows();
     let d = DVector::from_iterator(
         n,
@@ -155,13 +164,25 @@ pub(crate) fn normalised_eigen(
             if v > 0.0 { 1.0 / v.sqrt() } else { 1.0 }
         }),
     );
+    if n == 0 {
+        let empty = NormalisedEigen {
+            eigenvalues: DVector::zeros(0),
+            eigenvectors: DMatrix::zeros(0, 0),
+        };
+        return (empty, d);
+    }
     let mut sn = s.clone();
     for j in 0..n {
         for i in 0..n {
             sn[(i, j)] *= d[i] * d[j];
         }
     }
-    (SymmetricEigen::new(sn), d)
+    let eig = SymmetricEigen::new(sn);
+    let eig = NormalisedEigen {
+        eigenvalues: eig.eigenvalues,
+        eigenvectors: eig.eigenvectors,
+    };
+    (eig, d)
 }
 
 /// Covariance of `keys` at the problem's current values (call after [`crate::solve::solve`]).

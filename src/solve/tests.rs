@@ -667,3 +667,58 @@ fn cost_terms_on_eliminated_or_missing_variables_are_rejected() {
     );
     assert!(vec_of(&p, &key).amax() < 1e-8);
 }
+
+/// Regression: with every coordinate held the reduced system is `0 × 0`, and the
+/// eigen-analysis used to panic inside nalgebra.
+#[test]
+fn covariance_and_observability_with_everything_held_do_not_panic() {
+    let mut p = sum_problem();
+    p.set_constant(&Key::param("a")).unwrap();
+    p.set_constant(&Key::param("b")).unwrap();
+    // The solve itself has nothing to do and must say so without panicking either.
+    let _ = solve(&mut p, &SolverOptions::default());
+    let cov = covariance(
+        &p,
+        &[Key::param("a"), Key::param("b")],
+        &CovarianceOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(cov.block(&Key::param("a")).unwrap().shape(), (1, 1));
+    assert_eq!(cov.sigma(&Key::param("a")).unwrap()[0], 0.0);
+    assert_eq!(cov.sigma(&Key::param("b")).unwrap()[0], 0.0);
+    let obs = observability(&p, &ObservabilityOptions::default()).unwrap();
+    assert!(obs.eigenvalues.is_empty() && obs.directions.is_empty());
+    assert!(!obs.has_weak_directions());
+    // Every coordinate held through constant coordinates (not whole constants) too.
+    let mut q = sum_problem();
+    q.set_constant_coordinates(&Key::param("a"), &[0]).unwrap();
+    q.set_constant_coordinates(&Key::param("b"), &[0]).unwrap();
+    let cov = covariance(&q, &[Key::param("b")], &CovarianceOptions::default()).unwrap();
+    assert_eq!(cov.sigma(&Key::param("b")).unwrap().as_slice(), &[0.0]);
+    assert!(
+        observability(&q, &ObservabilityOptions::default())
+            .unwrap()
+            .eigenvalues
+            .is_empty()
+    );
+}
+
+/// Only an eliminated variable is free: the reduced system is empty but the eliminated
+/// block still has its covariance `H_ee⁻¹`.
+#[test]
+fn covariance_with_only_an_eliminated_variable_free() {
+    let mut p = sum_problem();
+    p.set_constant(&Key::param("a")).unwrap();
+    p.set_eliminated(&Key::param("b")).unwrap();
+    solve(&mut p, &SolverOptions::default()).unwrap();
+    let cov = covariance(
+        &p,
+        &[Key::param("a"), Key::param("b")],
+        &CovarianceOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(cov.sigma(&Key::param("a")).unwrap()[0], 0.0);
+    assert!((cov.sigma(&Key::param("b")).unwrap()[0] - 1.0).abs() < 1e-12);
+    let obs = observability(&p, &ObservabilityOptions::default()).unwrap();
+    assert!(obs.eigenvalues.is_empty());
+}
