@@ -40,7 +40,13 @@ pub fn run(args: &PlanArgs) -> ExitCode {
         Ok(l) => l,
         Err(code) => return code,
     };
-    let plan = Plan::new(&loaded);
+    let plan = match Plan::load(&loaded) {
+        Ok(p) => p,
+        Err(e) => {
+            let _ = writeln!(std::io::stderr(), "rigcal: {e}");
+            return ExitCode::from(1);
+        }
+    };
     let text = if args.json {
         match serde_json::to_string_pretty(&plan) {
             Ok(s) => s + "\n",

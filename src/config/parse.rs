@@ -32,6 +32,7 @@ pub const TOP_LEVEL_KEYS: &[&str] = &[
     "version",
     "name",
     "reference",
+    "guess_from",
     "event_camera",
     "frame_camera",
     "lidar",

@@ -32,6 +32,13 @@ pub struct RigFile {
     /// The sensor every extrinsic is expressed relative to (`T_<reference>_<sensor>`).
     /// Optional when the rig has a single sensor.
     pub reference: Option<Spanned<String>>,
+    /// A calib file (`rigcal solve`'s output, e.g. `car-07.calib.toml`; relative to this rig
+    /// file) whose estimates are the initial guesses of this solve: for every sensor it
+    /// contains, its intrinsics, distortion and extrinsic replace the sensor's own `guess`;
+    /// sensors it does not contain keep theirs. Its `reference` must be this rig's, and every
+    /// sensor it names must be in this rig with the same model and resolution. This is how a
+    /// fleet's calib files evolve in git: each solve starts from the last one.
+    pub guess_from: Option<Spanned<String>>,
     /// Event cameras.
     #[serde(default)]
     pub event_camera: Vec<EventCamera>,

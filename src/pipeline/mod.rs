@@ -67,6 +67,9 @@ pub enum PipelineError {
     /// The result could not be written as a calib file.
     #[error(transparent)]
     Output(#[from] crate::report::calib_file::CalibError),
+    /// The rig's `guess_from` calib file could not be used.
+    #[error(transparent)]
+    GuessFrom(#[from] crate::plan::GuessFromError),
 }
 
 /// Receives progress. Every method has a no-op default.
@@ -169,7 +172,7 @@ pub fn calibrate(
     options: &PipelineOptions,
     progress: &dyn Progress,
 ) -> Result<Calibration, PipelineError> {
-    let plan = Plan::new(loaded);
+    let plan = Plan::load(loaded)?;
     let rig = &loaded.rig;
     let mut incomplete = plan.problems.clone();
     let mut warnings = Vec::new();

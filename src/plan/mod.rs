@@ -11,6 +11,10 @@
 //!
 //! `rigcal plan RIG.toml [--json]` prints this; `pipeline` executes it.
 
+mod calib_guess;
+
+pub use calib_guess::{GuessFromError, MAX_CALIB_FILE_BYTES};
+
 use serde::Serialize;
 
 use crate::config::{CaptureUse, LoadedRig, SensorKind, TargetShape};
@@ -30,7 +34,8 @@ pub struct CameraPlan {
     pub resolution: [u32; 2],
     /// Every intrinsic parameter name of the model, in storage order.
     pub parameters: Vec<&'static str>,
-    /// The rig file's guess per parameter (`None`: estimated from the data first).
+    /// The guess per parameter, from the rig file or its `guess_from` calib file (`None`:
+    /// estimated from the data first).
     pub guess: Vec<Option<f64>>,
     /// Parameters held at their guess (`fixed = […]`).
     pub fixed: Vec<String>,
@@ -119,6 +124,10 @@ pub struct Plan {
     pub rig: String,
     /// Reference sensor.
     pub reference: String,
+    /// The calib file the guesses come from (`guess_from`, as written in the rig file), when
+    /// [`Plan::load`] applied one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub guess_from: Option<String>,
     /// The target, in words.
     pub target: Option<String>,
     /// Whether the target's model lines are coplanar.
@@ -152,8 +161,9 @@ fn extrinsic_of(
 }
 
 impl Plan {
-    /// The plan of a validated rig file. Never fails: what cannot be estimated goes into
-    /// [`Plan::problems`].
+    /// The plan of a validated rig file, with the guesses written in it (`guess_from` is
+    /// applied by [`Plan::load`], which `rigcal plan` and `rigcal solve` use). Never fails:
+    /// what cannot be estimated goes into [`Plan::problems`].
     pub fn new(loaded: &LoadedRig) -> Plan {
         let rig = &loaded.rig;
         let reference = rig.reference_name().unwrap_or_default().to_string();
@@ -417,6 +427,7 @@ impl Plan {
         Plan {
             rig: rig.name.to_string(),
             reference,
+            guess_from: None,
             target_planar: shape.as_ref().map(is_planar),
             target: rig.target.as_ref().map(|t| t.kind.key().to_string()),
             cameras,
@@ -434,8 +445,8 @@ impl Plan {
         }
     }
 
-    /// The rig file's guess of `T_reference_sensor` for `sensor`: the identity for the
-    /// reference, `None` when the rig file gives no guess (or names no such sensor).
+    /// The guess of `T_reference_sensor` for `sensor` (rig file or `guess_from`): the
+    /// identity for the reference, `None` when there is no guess (or no such sensor).
     pub fn guessed_pose(&self, sensor: &str) -> Option<crate::geometry::SE3> {
         if sensor == self.reference {
             return Some(crate::geometry::SE3::IDENTITY);
@@ -461,6 +472,9 @@ impl Plan {
         let _ = writeln!(s, "rig `{}` (reference `{}`)", self.rig, self.reference);
         if let Some(t) = &self.target {
             let _ = writeln!(s, "target: {t}");
+        }
+        if let Some(g) = &self.guess_from {
+            let _ = writeln!(s, "guesses from: {g}");
         }
         let _ = writeln!(s, "\nvariables:");
         for v in &self.variables {
