@@ -1,5 +1,7 @@
-//! `rigcal solve RIG.toml [--out CALIB] [--json] [-q] [-v]`: calibrate the rig and write the
-//! calibrated rig file (and the exports `[output]` asks for) atomically beside it.
+//! `rigcal solve RIG.toml [--out CALIB] [--report HTML] [--json] [-q] [-v]`: calibrate the rig
+//! and write the calibrated rig file (and the exports and HTML report `[output]` or the flags
+//! ask for) atomically beside it — only when everything was calibrated, or with
+//! `--allow-incomplete`.
 //!
 //! Progress: indicatif bars per stage when stderr is a terminal; otherwise one line per stage
 //! (so CI logs and pipes stay readable). `-q` prints only errors, `-v` adds detail messages.
@@ -15,6 +17,7 @@ use rigcal::config::ExportFormat;
 use rigcal::pipeline::{Calibration, PipelineOptions, Progress, calibrate};
 use rigcal::report::atomic_write::write_atomically;
 use rigcal::report::export::{Format, export};
+use rigcal::report::html::render_html;
 
 use super::plan::load_rig;
 
@@ -42,6 +45,10 @@ pub struct SolveArgs {
     /// Write the calib file even when some sensor could not be calibrated.
     #[arg(long)]
     pub allow_incomplete: bool,
+    /// Also write the HTML report (residual histograms, image coverage, uncertainty bars,
+    /// reprojection overlays) to this file (default: `[output] report`, else none).
+    #[arg(long)]
+    pub report: Option<PathBuf>,
 }
 
 /// Stage progress on stderr.
@@ -135,10 +142,17 @@ fn write_outputs(
     rig_path: &Path,
     out: &Path,
     exports: &[ExportFormat],
+    report: Option<&Path>,
 ) -> Result<Vec<PathBuf>, String> {
     let text = result.calib.to_toml_string().map_err(|e| e.to_string())?;
     write_atomically(out, text.as_bytes(), &[rig_path]).map_err(|e| e.to_string())?;
     let mut written = vec![out.to_path_buf()];
+    if let Some(path) = report {
+        let html = render_html(&result.report_data());
+        write_atomically(path, html.as_bytes(), &[rig_path, out])
+            .map_err(|e| format!("report: {e}"))?;
+        written.push(path.to_path_buf());
+    }
     let dir = out.parent().unwrap_or(Path::new("."));
     let stem = out
         .file_name()
@@ -227,7 +241,15 @@ pub fn run(args: &SolveArgs) -> ExitCode {
         return ExitCode::from(1);
     }
     let exports: Vec<ExportFormat> = loaded.rig.output.exports.iter().map(|e| **e).collect();
-    match write_outputs(&result, &loaded.path, &out, &exports) {
+    let report = args.report.clone().or_else(|| {
+        loaded
+            .rig
+            .output
+            .report
+            .as_ref()
+            .map(|r| loaded.resolve(r.as_str()))
+    });
+    match write_outputs(&result, &loaded.path, &out, &exports, report.as_deref()) {
         Ok(files) => {
             if !args.quiet {
                 for f in files {

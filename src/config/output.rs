@@ -1,4 +1,5 @@
-//! Outputs (`[output]`): where the calibrated rig file goes and which exports to write.
+//! Outputs (`[output]`): where the calibrated rig file goes, which exports to write and
+//! whether to write an HTML report.
 
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -42,4 +43,8 @@ pub struct OutputOptions {
     /// Default: none.
     #[serde(default)]
     pub exports: Vec<Spanned<ExportFormat>>,
+    /// Path of the HTML report `rigcal solve` writes (residual histograms, image coverage,
+    /// uncertainty bars, reprojection overlays), relative to the rig file. Default: none
+    /// (`rigcal solve --report FILE` writes one too).
+    pub report: Option<Spanned<String>>,
 }

@@ -22,6 +22,7 @@ pub mod camera_views;
 pub mod inputs;
 pub mod lidar_views;
 pub mod output;
+pub mod report_data;
 pub mod rig_graph;
 pub mod rig_init;
 pub mod symmetry;
@@ -44,6 +45,8 @@ use camera_views::CameraView;
 use lidar_views::{LidarTargetView, LidarViewOptions, ViewCone};
 use rig_graph::{GraphCamera, GraphLidar, LineObs, RigGraph};
 use views::{ViewInstant, pick_instants};
+
+pub use report_data::SolveEvidence;
 
 /// Why a calibration could not run at all (partial failures go to
 /// [`Calibration::incomplete`] instead).
@@ -149,6 +152,9 @@ pub struct Calibration {
     pub report: String,
     /// The simulator's truth, when the rig is simulated.
     pub truth: Option<CalibFile>,
+    /// Residuals, coverage and overlays for the HTML report
+    /// ([`Calibration::report_data`]).
+    pub evidence: SolveEvidence,
 }
 
 /// The lidar-side target shape of a config target.
@@ -408,7 +414,7 @@ pub fn calibrate(
         Some(p) => Some(CalibFile::read(p)?),
         None => None,
     };
-    let out = output::build_calibration(
+    let mut out = output::build_calibration(
         loaded,
         &plan,
         &graph,
@@ -420,6 +426,16 @@ pub fn calibrate(
         truth,
         &inputs.provenance_paths(),
     )?;
+    out.evidence = report_data::solve_evidence(
+        &plan,
+        &graph,
+        &solution,
+        &inputs,
+        &instants,
+        &view_lidar,
+        &lidar_views,
+        window_ns,
+    );
     Ok(out)
 }
 

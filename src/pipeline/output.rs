@@ -322,6 +322,7 @@ pub fn build_calibration(
         warnings,
         report,
         truth,
+        evidence: super::SolveEvidence::default(),
     })
 }
 

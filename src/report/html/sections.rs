@@ -265,7 +265,7 @@ pub fn camera_section(cam: &CameraCalib, data: &ReportData) -> String {
     match rd.and_then(|r| r.overlay.as_ref()) {
         Some(o) => match overlay_svg(o, &format!("reprojection overlay of {}", cam.name)) {
             Ok(svg) => s.push_str(&format!(
-                "<figure>{svg}<figcaption>Accumulated events (log scale, white = most), <span class=\"legend-lines\">target lines</span> projected with the calibration ({} lines), <span class=\"legend-lidar\">lidar points</span> projected into the image ({} points).</figcaption></figure>\n",
+                "<figure>{svg}<figcaption>Accumulated events (log scale, white = most), <span class=\"legend-lines\">target lines</span> projected with the calibration ({} segments), <span class=\"legend-lidar\">lidar points</span> projected into the image ({} points).</figcaption></figure>\n",
                 o.projected_lines.len(),
                 o.lidar_points_px.len()
             )),
