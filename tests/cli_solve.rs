@@ -120,3 +120,76 @@ fn solve_with_unusable_recordings_says_why_for_every_camera() {
     );
     assert!(!dir.path().join("two-cams.calib.toml").exists());
 }
+
+#[test]
+fn plan_takes_the_guesses_of_a_guess_from_calib_file_and_rejects_a_foreign_one() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rig = dir.path().join("two-cams.toml");
+    let rig_text = RIG.replacen(
+        "reference = \"left\"",
+        "reference = \"left\"\nguess_from = \"last.calib.toml\"",
+        1,
+    );
+    std::fs::write(&rig, &rig_text).expect("write rig");
+    let mut calib = rigcal::testing::sample_calib::sample();
+    calib.reference = "left".into();
+    calib.lidars.clear();
+    calib.stereo.clear();
+    for (c, name) in calib.cameras.iter_mut().zip(["left", "right"]) {
+        c.name = name.into();
+        c.resolution = [640, 480];
+    }
+    let calib_text = calib.to_toml_string().expect("finite");
+    std::fs::write(dir.path().join("last.calib.toml"), &calib_text).expect("write calib");
+    let rig_s = rig.to_str().expect("utf-8");
+    let o = rigcal(&["plan", rig_s, "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("plan --json is JSON");
+    assert_eq!(v["guess_from"], "last.calib.toml");
+    let written = rigcal::report::CalibFile::from_toml_str(&calib_text, "last").expect("valid");
+    for (i, name) in ["left", "right"].iter().enumerate() {
+        let fx = written.cameras[i].intrinsics.get("fx").expect("fx");
+        assert_eq!(v["cameras"][i]["name"], *name);
+        assert_eq!(
+            v["cameras"][i]["guess"][0].as_f64(),
+            Some(fx),
+            "not the rig's 500"
+        );
+    }
+    let (xyz, _) = v["cameras"][1]["extrinsic_guess"]
+        .as_array()
+        .map(|a| (a[0].clone(), a[1].clone()))
+        .expect("an extrinsic guess");
+    assert_eq!(xyz[0].as_f64(), Some(written.cameras[1].extrinsic.xyz_m[0]));
+
+    // A calib file relative to another sensor: exit 1, both files named.
+    let foreign = calib_text.replacen("reference = \"left\"", "reference = \"right\"", 1);
+    std::fs::write(dir.path().join("last.calib.toml"), foreign).expect("write calib");
+    let o = rigcal(&["plan", rig_s]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(
+        t.contains("two-cams.toml:5:14: guess_from: ") && t.contains("last.calib.toml:"),
+        "{t}"
+    );
+}
+
+#[test]
+fn solve_that_cannot_finish_writes_no_report() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rig = dir.path().join("two-cams.toml");
+    std::fs::write(&rig, RIG).expect("write rig");
+    for f in ["left.raw", "right.raw"] {
+        std::fs::write(dir.path().join(f), b"").expect("write");
+    }
+    let report = dir.path().join("report.html");
+    let o = rigcal(&[
+        "solve",
+        rig.to_str().expect("utf-8"),
+        "--report",
+        report.to_str().expect("utf-8"),
+        "--allow-incomplete",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(!report.exists(), "no report without a calibration");
+}
