@@ -22,6 +22,7 @@ pub mod camera_views;
 pub mod inputs;
 pub mod lidar_views;
 pub mod output;
+pub mod report_data;
 pub mod rig_graph;
 pub mod rig_init;
 pub mod symmetry;
@@ -45,6 +46,8 @@ use lidar_views::{LidarTargetView, LidarViewOptions, ViewCone};
 use rig_graph::{GraphCamera, GraphLidar, LineObs, RigGraph};
 use views::{ViewInstant, pick_instants};
 
+pub use report_data::SolveEvidence;
+
 /// Why a calibration could not run at all (partial failures go to
 /// [`Calibration::incomplete`] instead).
 #[derive(Debug, thiserror::Error)]
@@ -67,6 +70,9 @@ pub enum PipelineError {
     /// The result could not be written as a calib file.
     #[error(transparent)]
     Output(#[from] crate::report::calib_file::CalibError),
+    /// The rig's `guess_from` calib file could not be used.
+    #[error(transparent)]
+    GuessFrom(#[from] crate::plan::GuessFromError),
 }
 
 /// Receives progress. Every method has a no-op default.
@@ -146,6 +152,9 @@ pub struct Calibration {
     pub report: String,
     /// The simulator's truth, when the rig is simulated.
     pub truth: Option<CalibFile>,
+    /// Residuals, coverage and overlays for the HTML report
+    /// ([`Calibration::report_data`]).
+    pub evidence: SolveEvidence,
 }
 
 /// The lidar-side target shape of a config target.
@@ -169,7 +178,7 @@ pub fn calibrate(
     options: &PipelineOptions,
     progress: &dyn Progress,
 ) -> Result<Calibration, PipelineError> {
-    let plan = Plan::new(loaded);
+    let plan = Plan::load(loaded)?;
     let rig = &loaded.rig;
     let mut incomplete = plan.problems.clone();
     let mut warnings = Vec::new();
@@ -405,7 +414,7 @@ pub fn calibrate(
         Some(p) => Some(CalibFile::read(p)?),
         None => None,
     };
-    let out = output::build_calibration(
+    let mut out = output::build_calibration(
         loaded,
         &plan,
         &graph,
@@ -417,6 +426,16 @@ pub fn calibrate(
         truth,
         &inputs.provenance_paths(),
     )?;
+    out.evidence = report_data::solve_evidence(
+        &plan,
+        &graph,
+        &solution,
+        &inputs,
+        &instants,
+        &view_lidar,
+        &lidar_views,
+        window_ns,
+    );
     Ok(out)
 }
 
