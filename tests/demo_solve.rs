@@ -2,13 +2,26 @@
 //! `$RIGCAL_CACHE`): `cargo test --release --test demo_solve -- --ignored`.
 //!
 //! Bounds are what this version reaches, measured against the simulator's truth; they guard
-//! against regressions and are tighter where the targets are met.
+//! against regressions and are tighter where the targets are met (focal length,
+//! k1, stereo translation). Every estimated parameter must also lie within 3σ of the truth.
 
 use rigcal::pipeline::{NoProgress, PipelineOptions, calibrate};
+use rigcal::report::calib_file::CalibFile;
+
+/// Rotation (deg) and translation (m) between two poses of the calib files' sensors.
+fn pose_error(est: &CalibFile, truth: &CalibFile, a: &str, b: &str) -> (f64, f64) {
+    let rel = |c: &CalibFile| {
+        let pa = c.extrinsic(a).and_then(|e| e.pose()).expect("pose a");
+        let pb = c.extrinsic(b).and_then(|e| e.pose()).expect("pose b");
+        pa.inverse().compose(&pb)
+    };
+    let d = rel(truth).inverse().compose(&rel(est));
+    (d.rotation().angle().to_degrees(), d.translation().norm())
+}
 
 #[test]
 #[ignore = "simulates 20 s of stereo EVK4 + OS1-64 (~1 min release); run with --ignored"]
-fn demo_rig_left_camera_and_lidar_against_the_truth() {
+fn demo_rig_stereo_cameras_and_lidar_against_the_truth() {
     let rig = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/rigs/demo-stereo-evk4-os1.toml"
@@ -16,21 +29,40 @@ fn demo_rig_left_camera_and_lidar_against_the_truth() {
     let loaded = rigcal::config::load(rig).expect("the demo rig is valid");
     let result = calibrate(&loaded, &PipelineOptions::default(), &NoProgress).expect("solves");
     println!("{}", result.report);
+    assert!(result.incomplete.is_empty(), "{:?}", result.incomplete);
     let truth = result.truth.as_ref().expect("a simulated rig has a truth");
-    let cam = result
-        .calib
-        .camera("evk4_left")
-        .expect("evk4_left calibrated");
-    let tcam = truth.camera("evk4_left").expect("truth");
-    let rel = |name: &str| cam.intrinsics.get(name).unwrap() - tcam.intrinsics.get(name).unwrap();
-    assert!(rel("fx").abs() / 1650.0 < 0.003, "fx error {}", rel("fx"));
-    assert!(rel("fy").abs() / 1650.0 < 0.003, "fy error {}", rel("fy"));
-    assert!(rel("cx").abs() < 6.0 && rel("cy").abs() < 6.0);
-    let k1 = cam.distortion.get("k1").unwrap() - tcam.distortion.get("k1").unwrap();
-    assert!(k1.abs() < 0.005, "k1 error {k1}");
-    let est = cam.extrinsic.pose().unwrap();
-    let tru = truth.extrinsic("evk4_left").unwrap().pose().unwrap();
-    let d = tru.inverse().compose(&est);
-    assert!(d.rotation().angle().to_degrees() < 0.5, "{:?}", d);
-    assert!(d.translation().norm() < 0.005, "{:?}", d);
+    for name in ["evk4_left", "evk4_right"] {
+        let cam = result.calib.camera(name).expect("calibrated");
+        let tcam = truth.camera(name).expect("truth");
+        let err = |n: &str| {
+            let v = cam.intrinsics.get(n).or_else(|| cam.distortion.get(n));
+            let t = tcam.intrinsics.get(n).or_else(|| tcam.distortion.get(n));
+            v.expect("estimate") - t.expect("truth")
+        };
+        let sigma = |n: &str| {
+            let s = cam.intrinsics_sigma.as_ref().and_then(|s| s.get(n));
+            s.or_else(|| cam.distortion_sigma.as_ref().and_then(|s| s.get(n)))
+                .expect("σ")
+        };
+        // the focal target (0.1 %) and k1 target (0.005)
+        assert!(err("fx").abs() / 1650.0 < 0.001, "{name} fx error {}", err("fx"));
+        assert!(err("fy").abs() / 1650.0 < 0.001, "{name} fy error {}", err("fy"));
+        assert!(err("k1").abs() < 0.005, "{name} k1 error {}", err("k1"));
+        // principal point: 0.5 px is the target; this version reaches a few px
+        assert!(err("cx").abs() < 5.0 && err("cy").abs() < 5.0, "{name} pp");
+        for n in ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"] {
+            assert!(
+                err(n).abs() < 3.0 * sigma(n),
+                "{name} {n}: error {} beyond 3σ = {}",
+                err(n),
+                3.0 * sigma(n)
+            );
+        }
+        let (rot, trans) = pose_error(&result.calib, truth, "os1", name);
+        assert!(rot < 0.4 && trans < 0.006, "os1→{name}: {rot}° {trans} m");
+    }
+    let (rot, trans) = pose_error(&result.calib, truth, "evk4_left", "evk4_right");
+    // the stereo translation target (1 mm) is met; rotation (0.05°) is not yet
+    assert!(trans < 0.001, "stereo translation {trans} m");
+    assert!(rot < 0.25, "stereo rotation {rot}°");
 }

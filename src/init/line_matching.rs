@@ -704,6 +704,21 @@ pub fn match_view(
     Ok(view.to_match(&c, obs))
 }
 
+/// Match one view's detections to the model around a prior pose only (no search from
+/// scratch): `None` when the detections do not fit the model near `prior`. For re-matching a
+/// view whose own match disagreed with its neighbours in time.
+pub fn match_near(
+    obs: &[ObservedLine],
+    model: &TargetModel,
+    k: &Matrix3<f64>,
+    prior: &SE3,
+    opts: &MatchOptions,
+) -> Option<TargetMatch> {
+    let view = View::new(obs, model, k, opts).ok()?;
+    let c = match_local(&view, prior, &BTreeMap::new(), opts)?;
+    Some(view.to_match(&c, obs))
+}
+
 /// Local association around a prior pose, with forced `(prepared index → model line)` pairs.
 fn match_local(
     view: &View,

@@ -15,8 +15,12 @@ use crate::events::window::Window;
 use crate::events::{LineParams, detect_lines};
 use crate::geometry::SE3;
 use crate::geometry::camera::{Camera, CameraModel};
-use crate::init::line_matching::{MatchOptions, ObservedLine, TargetMatch, match_view};
+use crate::init::line_matching::{MatchOptions, ObservedLine, TargetMatch, match_near, match_view};
 use crate::init::target_model::TargetModel;
+
+/// Association distance when a view is matched again near the pose its track predicts,
+/// pixels.
+pub const REMATCH_SEARCH_PX: f64 = 80.0;
 
 /// Observation points taken from each matched line (binned along it).
 pub const POINTS_PER_LINE: usize = 24;
@@ -38,6 +42,47 @@ pub struct CameraView {
     pub failure: Option<String>,
     /// Per matched line: model line index and its observed (distorted) pixels at `t_ns`.
     pub lines: Vec<(usize, Vec<Vector2<f64>>)>,
+    /// The detections as the matcher saw them (undistorted endpoints at `t_ns`).
+    pub observed: Vec<ObservedLine>,
+    /// Per detection id: its observed (distorted) pixels at `t_ns` (empty when too short).
+    pub raw_points: Vec<Vec<Vector2<f64>>>,
+}
+
+impl CameraView {
+    /// Takes `m` as this view's match (its lines from the detections' pixels).
+    fn accept(&mut self, m: TargetMatch) {
+        self.lines = m
+            .pairs
+            .iter()
+            .filter(|(id, _)| self.raw_points[*id].len() >= 2)
+            .map(|&(id, j)| (j, self.raw_points[id].clone()))
+            .collect();
+        self.matched = Some(m);
+        self.failure = None;
+    }
+
+    /// Matches this view again, near `prior` only (`init::match_near`); `false`, with the
+    /// match and lines cleared, when the detections do not fit the target there.
+    pub fn rematch_near(&mut self, prior: &SE3, guess: &Camera, model: &TargetModel) -> bool {
+        let k = pinhole_matrix(guess);
+        // the prior is a prediction from views up to a second away: search wider than for a
+        // prior from the previous window (the track test afterwards rejects a wrong match)
+        let opts = MatchOptions {
+            prior_search_px: REMATCH_SEARCH_PX,
+            ..MatchOptions::default()
+        };
+        match match_near(&self.observed, model, &k, prior, &opts) {
+            Some(m) => {
+                self.accept(m);
+                true
+            }
+            None => {
+                self.matched = None;
+                self.lines.clear();
+                false
+            }
+        }
+    }
 }
 
 /// Reads, detects and matches one camera's views. `instants` are `(view, t_ns)` sorted by time;
@@ -80,6 +125,8 @@ pub fn camera_views(
                 matched: None,
                 failure: None,
                 lines: Vec::new(),
+                observed: Vec::new(),
+                raw_points: Vec::new(),
             };
             let lines = match detect_lines(chunk, &w, view as usize, params) {
                 Ok(l) => l,
@@ -112,16 +159,11 @@ pub fn camera_views(
                 });
                 raw_points.push(pts);
             }
-            match match_view(&observed, model, &k, priors.get(&view), &opts) {
-                Ok(m) => {
-                    cv.lines = m
-                        .pairs
-                        .iter()
-                        .filter(|(id, _)| raw_points[*id].len() >= 2)
-                        .map(|&(id, j)| (j, raw_points[id].clone()))
-                        .collect();
-                    cv.matched = Some(m);
-                }
+            let result = match_view(&observed, model, &k, priors.get(&view), &opts);
+            cv.observed = observed;
+            cv.raw_points = raw_points;
+            match result {
+                Ok(m) => cv.accept(m),
                 Err(e) => cv.failure = Some(e.to_string()),
             }
             progress(1);

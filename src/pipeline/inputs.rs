@@ -40,6 +40,8 @@ pub struct Inputs {
     pub sensors: Vec<(String, SensorInput)>,
     /// `truth.calib.toml` of a simulated recording.
     pub truth_calib: Option<PathBuf>,
+    /// `truth.toml` of a simulated recording (trajectories included).
+    pub truth: Option<PathBuf>,
     /// Names of the sensors whose data the simulator produced.
     pub simulated: Vec<String>,
 }
@@ -99,11 +101,20 @@ pub fn resolve_inputs(
                     .as_ref()
                     .expect("simulated sensors imply a simulated recording");
                 match files.sensors.get(&name) {
-                    Some(p) if s.kind.is_camera() => SensorInput::Events {
-                        kind: SourceKindName::Raw,
-                        path: p.clone(),
-                        topic: None,
-                    },
+                    Some(p) if s.kind == crate::config::SensorKind::EventCamera => {
+                        SensorInput::Events {
+                            kind: SourceKindName::Raw,
+                            path: p.clone(),
+                            topic: None,
+                        }
+                    }
+                    Some(p) if s.kind == crate::config::SensorKind::FrameCamera => {
+                        SensorInput::Unsupported(format!(
+                            "frame cameras are not calibrated by `solve` yet (the simulator \
+                             wrote its images to {})",
+                            p.display()
+                        ))
+                    }
                     Some(p) => SensorInput::PcdDir(p.clone()),
                     None => SensorInput::Unsupported(format!(
                         "the simulator wrote no data for `{name}`"
@@ -139,7 +150,8 @@ pub fn resolve_inputs(
         };
         inputs.sensors.push((name, input));
     }
-    inputs.truth_calib = sim_files.map(|f| f.truth_calib.clone());
+    inputs.truth_calib = sim_files.as_ref().map(|f| f.truth_calib.clone());
+    inputs.truth = sim_files.map(|f| f.truth.clone());
     Ok(inputs)
 }
 

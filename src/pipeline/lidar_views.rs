@@ -69,6 +69,30 @@ pub struct LidarViewOptions {
     pub max_duration_ns: i64,
 }
 
+/// A gap in the target points' times longer than this separates two passes of the lidar
+/// over the target (the scan's seam crosses it), ns: points of one pass are a column period
+/// (~0.1 ms) apart.
+const SEAM_GAP_NS: i64 = 5_000_000;
+
+/// Fewest points a face keeps after the seam split.
+const MIN_FACE_POINTS: usize = 20;
+
+/// `[first, last]` times of the pass (a run of sorted times without a gap over `gap_ns`) that
+/// holds the most points; ties go to the earlier pass. `sorted` must not be empty.
+fn dominant_pass(sorted: &[i64], gap_ns: i64) -> (i64, i64) {
+    let mut best = (0usize, sorted[0], sorted[0]);
+    let mut start = 0;
+    for i in 1..=sorted.len() {
+        if i == sorted.len() || sorted[i] - sorted[i - 1] > gap_ns {
+            if i - start > best.0 {
+                best = (i - start, sorted[start], sorted[i - 1]);
+            }
+            start = i;
+        }
+    }
+    (best.1, best.2)
+}
+
 /// Finds the target in every scan of `files` whose target points fall inside `[t0, t1)` (ns).
 /// Scans run in parallel; the output is in scan order.
 pub fn lidar_target_views(
@@ -130,23 +154,40 @@ pub fn lidar_target_views(
                 .flat_map(|f| f.indices.iter().map(|&i| pt_times[i as usize]))
                 .collect();
             t.sort_unstable();
-            let (first, last) = (t[0], t[t.len() - 1]);
-            let median = t[t.len() / 2];
-            if median < span_ns.0 || median >= span_ns.1 || last - first > opts.max_duration_ns {
+            // a target on the scan's seam is swept at its start and at its end, a revolution
+            // apart (the rig moved in between): keep the pass with most points
+            let (lo, hi) = dominant_pass(&t, SEAM_GAP_NS);
+            let kept: Vec<i64> = t
+                .iter()
+                .copied()
+                .filter(|x| (lo..=hi).contains(x))
+                .collect();
+            let median = kept[kept.len() / 2];
+            if median < span_ns.0 || median >= span_ns.1 || hi - lo > opts.max_duration_ns {
+                return Ok(None);
+            }
+            let faces: Vec<LidarFace> = faces
+                .iter()
+                .map(|f| LidarFace {
+                    normal_axis: f.normal_axis,
+                    plane: f.plane,
+                    points: f
+                        .indices
+                        .iter()
+                        .filter(|&&i| (lo..=hi).contains(&pt_times[i as usize]))
+                        .map(|&i| pts[i as usize])
+                        .collect(),
+                })
+                .filter(|f| f.points.len() >= MIN_FACE_POINTS)
+                .collect();
+            if faces.is_empty() {
                 return Ok(None);
             }
             Ok(Some(LidarTargetView {
                 scan,
                 t_ns: median,
-                duration_ns: last - first,
-                faces: faces
-                    .iter()
-                    .map(|f| LidarFace {
-                        normal_axis: f.normal_axis,
-                        plane: f.plane,
-                        points: f.indices.iter().map(|&i| pts[i as usize]).collect(),
-                    })
-                    .collect(),
+                duration_ns: hi - lo,
+                faces,
             }))
         })
         .collect();
@@ -157,4 +198,21 @@ pub fn lidar_target_views(
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_pass_with_most_points_wins_across_a_seam() {
+        // 3 points at the scan's start, 5 a revolution later
+        let t = [
+            0, 100, 200, 99_000_000, 99_000_100, 99_000_200, 99_000_300, 99_000_400,
+        ];
+        assert_eq!(dominant_pass(&t, SEAM_GAP_NS), (99_000_000, 99_000_400));
+        assert_eq!(dominant_pass(&[7], SEAM_GAP_NS), (7, 7));
+        // one pass: all of it
+        assert_eq!(dominant_pass(&[1, 2, 3], SEAM_GAP_NS), (1, 3));
+    }
 }

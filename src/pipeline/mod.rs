@@ -19,12 +19,15 @@
 //! library user can ignore it.
 
 pub mod camera_views;
+pub mod cluster_covariance;
 pub mod inputs;
 pub mod lidar_views;
 pub mod output;
 pub mod rig_graph;
 pub mod rig_init;
 pub mod symmetry;
+pub mod truth_check;
+pub mod view_track;
 pub mod views;
 
 use std::collections::BTreeMap;
@@ -88,7 +91,8 @@ impl Progress for NoProgress {}
 /// Options of [`calibrate`].
 #[derive(Clone, Debug)]
 pub struct PipelineOptions {
-    /// Views per `lines` capture at most. Default 30.
+    /// Views per `lines` capture at most (half of them at most at the lidar's target sweeps,
+    /// the rest spread evenly). Default 40.
     pub max_views: usize,
     /// Line point noise, pixels (σ of the line-reprojection residual). Default 0.5.
     pub sigma_px: f64,
@@ -101,7 +105,7 @@ pub struct PipelineOptions {
 impl Default for PipelineOptions {
     fn default() -> Self {
         PipelineOptions {
-            max_views: 30,
+            max_views: 40,
             sigma_px: 0.5,
             sigma_m: 0.01,
             points_per_face: 60,
@@ -244,30 +248,33 @@ pub fn calibrate(
             .map(|(k, _)| *k);
         let cand: Option<Vec<i64>> =
             lidar_key.map(|k| lidar_views[&k].iter().map(|v| v.t_ns).collect());
+        // at most half the views at the lidar's target sweeps (which come in bursts, when the
+        // lidar happens to see the target), the rest evenly over the capture (those too close
+        // to a lidar view dropped): the cameras need views of the whole sweep, both for
+        // the excitation of their intrinsics and to follow the target from view to view
+        let lidar_share = if cand.is_some() {
+            options.max_views.div_ceil(2)
+        } else {
+            0
+        };
         let mut picks = pick_instants(
             span_ns(c.span_s),
             cand.as_deref(),
-            options.max_views,
+            lidar_share,
             window_ns,
             window_ns / 2,
         );
-        // camera-only instants evenly over the capture fill up to `max_views`: the cameras
-        // need views of the whole sweep, the lidar only sees the target now and then
-        if picks.len() < options.max_views {
-            let even = pick_instants(
-                span_ns(c.span_s),
-                None,
-                options.max_views - picks.len(),
-                window_ns,
-                window_ns / 2,
-            );
-            for e in even {
-                if picks.iter().all(|p| (p.0 - e.0).abs() >= window_ns) {
-                    picks.push(e);
-                }
-            }
-            picks.sort_by_key(|p| p.0);
-        }
+        let n_even = options.max_views.saturating_sub(picks.len());
+        let (t0, t1) = span_ns(c.span_s);
+        let spacing = (t1 - t0) / n_even.max(1) as i64;
+        let even = pick_instants(span_ns(c.span_s), None, n_even, window_ns, window_ns / 2);
+        let apart = (spacing / 4).max(window_ns);
+        let even: Vec<_> = even
+            .into_iter()
+            .filter(|e| picks.iter().all(|p| (p.0 - e.0).abs() >= apart))
+            .collect();
+        picks.extend(even);
+        picks.sort_by_key(|p| p.0);
         for (t, lv) in picks {
             let view = instants.len() as u32;
             if let (Some((li, cc)), Some(i)) = (lidar_key, lv) {
@@ -302,6 +309,34 @@ pub fn calibrate(
     if stages.is_empty() {
         return Err(PipelineError::NothingEstimated(incomplete));
     }
+    // simulated rigs: how many of each camera's view poses are right (up to symmetry)
+    let sim_truth = match &inputs.truth {
+        Some(p) => Some(
+            crate::sim::truth::Truth::read(p)
+                .map_err(|e| PipelineError::Solve(format!("reading the simulator's truth: {e}")))?,
+        ),
+        None => None,
+    };
+    if let Some(truth) = &sim_truth {
+        let at: BTreeMap<u32, i64> = instants.iter().map(|v| (v.view, v.t_ns)).collect();
+        for s in &stages {
+            let errs = truth_check::view_pose_errors(truth, &s.name, &s.poses, &at, &symmetries);
+            for (v, r, m) in &errs {
+                progress.message(&format!(
+                    "{} view {v}: pose vs truth {r:.2}°, {:.1} mm",
+                    s.name,
+                    m * 1e3
+                ));
+            }
+            let good = errs.iter().filter(|e| e.1 < 2.0 && e.2 < 0.05).count();
+            warnings.push(format!(
+                "truth check: camera `{}` has {good} of {} view poses within 2° and 5 cm of \
+                 the truth after its own adjustment",
+                s.name,
+                errs.len()
+            ));
+        }
+    }
 
     // 5. rig: cameras relative to one anchor camera, lidars by the SDP
     progress.stage("rig", None);
@@ -315,6 +350,9 @@ pub fn calibrate(
         &mut incomplete,
         &mut warnings,
     );
+    for d in &rig_init.details {
+        progress.message(d);
+    }
     progress.finish(&rig_init.summary);
 
     // 6. joint
@@ -345,6 +383,7 @@ pub fn calibrate(
             graph.lidars.push(GraphLidar {
                 name: l.name.clone(),
                 t_rig_lidar: (!l.is_reference).then_some(*t),
+                extrinsic_fixed: false,
             });
         }
     }
@@ -364,6 +403,9 @@ pub fn calibrate(
             continue;
         };
         for (view, j, pts) in &s.lines {
+            if rig_init.excluded.contains(&(s.name.clone(), *view)) {
+                continue;
+            }
             let sym = rig_init
                 .symmetry
                 .get(&(s.name.clone(), *view))
@@ -405,7 +447,11 @@ pub fn calibrate(
         Some(p) => Some(CalibFile::read(p)?),
         None => None,
     };
-    let out = output::build_calibration(
+    let check = match &truth {
+        Some(t) => truth_check::truth_check(&graph, &solution, t, &solver)?,
+        None => None,
+    };
+    let mut out = output::build_calibration(
         loaded,
         &plan,
         &graph,
@@ -417,6 +463,9 @@ pub fn calibrate(
         truth,
         &inputs.provenance_paths(),
     )?;
+    if let Some(c) = check {
+        out.report.push_str(&format!("\n{}\n", c.describe()));
+    }
     Ok(out)
 }
 
@@ -434,6 +483,82 @@ fn prior_poses(plan: &Plan, first: &CameraStage, cam: &str) -> Option<BTreeMap<u
             .map(|(v, t)| (*v, t_cam_first.compose(t)))
             .collect(),
     )
+}
+
+/// Views whose pose is off the camera's track in time (`view_track`) are matched again near
+/// the track's pose predicted at their instant, and so are views not matched at all; the
+/// track grows outwards from the largest consistent set, nearest views first, so each new
+/// view is predicted from close neighbours. A view whose new match is still off the track is
+/// left unmatched. Returns how many views were matched again.
+fn keep_views_on_track(
+    views: &mut [CameraView],
+    guess: &crate::geometry::camera::Camera,
+    model: &TargetModel,
+    progress: &dyn Progress,
+) -> usize {
+    let symmetries = symmetry::model_symmetries(model);
+    let poses: BTreeMap<u32, (i64, SE3)> = views
+        .iter()
+        .filter_map(|v| Some((v.view, (v.t_ns, camera_views::view_pose(v)?))))
+        .collect();
+    let on_track = view_track::consistent_views(&poses, &symmetries, 3);
+    if on_track.len() < 2 {
+        return 0;
+    }
+    let mut track: Vec<(i64, SE3)> = on_track.iter().map(|v| poses[v]).collect();
+    let mut pending: Vec<usize> = (0..views.len())
+        .filter(|&i| !on_track.contains(&views[i].view))
+        .collect();
+    let mut rematched = 0;
+    while !pending.is_empty() {
+        // the pending view nearest in time to the track
+        let gap = |i: usize| {
+            track
+                .iter()
+                .map(|(t, _)| (t - views[i].t_ns).abs())
+                .min()
+                .unwrap_or(i64::MAX)
+        };
+        let (at, &i) = pending
+            .iter()
+            .enumerate()
+            .min_by_key(|(_, i)| (gap(**i), **i))
+            .expect("pending is not empty");
+        pending.remove(at);
+        let dt_s = gap(i) as f64 * 1e-9;
+        let v = &mut views[i];
+        let Some(prior) = view_track::predict(&track, v.t_ns, &symmetries) else {
+            continue;
+        };
+        let near_track = |p: &SE3| {
+            view_track::distance_up_to_symmetry(&prior, p, &symmetries) < view_track::max_step(dt_s)
+        };
+        // its own match may be right and only its component small
+        if let Some(own) = camera_views::view_pose(v).filter(|p| near_track(p)) {
+            track.push((v.t_ns, own));
+            continue;
+        }
+        let was = v.matched.is_some();
+        let fits = v.rematch_near(&prior, guess, model);
+        let pose = camera_views::view_pose(v).filter(|p| fits && near_track(p));
+        if let Some(p) = pose {
+            rematched += 1;
+            track.push((v.t_ns, p));
+            progress.message(&format!("view {}: matched again near the track", v.view));
+        } else {
+            v.matched = None;
+            v.lines.clear();
+            if was {
+                v.failure = Some(
+                    "its pose jumps away from the neighbouring views' and no match near \
+                     the track fits"
+                        .into(),
+                );
+                progress.message(&format!("view {}: off the track, left out", v.view));
+            }
+        }
+    }
+    rematched
 }
 
 /// Views whose line RMS (over their kept lines) exceeds `max(3 × median, 1 px)`.
@@ -564,7 +689,7 @@ fn camera_stage(
         .map(|v| (v.view, v.t_ns))
         .collect();
     progress.stage(&format!("lines {}", cam.name), Some(mine.len() as u64));
-    let views: Vec<CameraView> = camera_views::camera_views(
+    let mut views: Vec<CameraView> = camera_views::camera_views(
         input,
         &mine,
         window_ns,
@@ -575,17 +700,20 @@ fn camera_stage(
         &|n| progress.advance(n),
     )
     .map_err(|e| e.to_string())?;
+    let rematched = keep_views_on_track(&mut views, &guess_camera, model, progress);
     let matched: Vec<&CameraView> = views
         .iter()
         .filter(|v| v.matched.is_some() && v.lines.len() >= 4)
         .collect();
     let detected: usize = views.iter().map(|v| v.detected).sum();
     progress.finish(&format!(
-        "lines {}: {} lines in {} windows, target matched in {} views",
+        "lines {}: {} lines in {} windows, target matched in {} views ({} matched again near \
+         a neighbour's pose)",
         cam.name,
         detected,
         views.len(),
-        matched.len()
+        matched.len(),
+        rematched
     ));
     if matched.len() < 3 {
         let why: Vec<String> = views

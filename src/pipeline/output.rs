@@ -162,8 +162,11 @@ pub fn build_calibration(
     };
     let mut calib = CalibFile::new(&plan.rig, &plan.reference, provenance);
 
-    // covariance of every calibration variable, scaled by the variance factor
-    let problem = &solution.problem;
+    // σ of every calibration variable: cluster-robust, one cluster per line (its points share
+    // the line's errors) and per lidar point (`cluster_covariance`); the usual covariance is
+    // still computed for its rank check, which names unconstrained parameters
+    let (rebuilt, lb, pb) = graph.problem_at(solution)?;
+    let problem = &rebuilt;
     let mut keys: Vec<Key> = Vec::new();
     for c in &graph.cameras {
         keys.push(Key::intrinsics(&c.name));
@@ -176,24 +179,22 @@ pub fn build_calibration(
             keys.push(Key::extrinsic(&l.name));
         }
     }
-    let m = solution.summary.num_residuals as f64;
-    let n = solution.summary.num_effective_parameters as f64;
-    let variance_factor = if m > n {
-        (2.0 * solution.summary.final_cost / (m - n)).max(0.0)
-    } else {
-        1.0
-    };
-    let cov = match covariance(problem, &keys, &CovarianceOptions::default()) {
-        Ok(c) => Some(c),
+    let clusters: Vec<Vec<usize>> = lb.iter().chain(&pb).flatten().map(|&b| vec![b]).collect();
+    let sigmas = match covariance(problem, &keys, &CovarianceOptions::default()) {
+        Ok(_) => match super::cluster_covariance::cluster_robust_sigma(problem, &clusters, &keys) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                warnings.push(format!("no σ: {e}"));
+                None
+            }
+        },
         Err(e) => {
             warnings.push(format!("no σ: the covariance could not be computed: {e}"));
             None
         }
     };
     let sigma = |k: &Key| -> Option<Vec<f64>> {
-        cov.as_ref()?
-            .sigma(k)
-            .map(|s| s.iter().map(|v| v * variance_factor.sqrt()).collect())
+        sigmas.as_ref()?.get(k).map(|s| s.iter().copied().collect())
     };
     match observability(problem, &ObservabilityOptions::default()) {
         Ok(o) => warnings.extend(o.warnings()),

@@ -45,6 +45,8 @@ pub struct GraphLidar {
     pub name: String,
     /// `T_rig_lidar`; `None` when this lidar is the rig frame.
     pub t_rig_lidar: Option<SE3>,
+    /// Hold the extrinsic constant.
+    pub extrinsic_fixed: bool,
 }
 
 /// A matched line: camera, view, model line (target frame) and its observed pixels.
@@ -128,7 +130,7 @@ pub struct GraphSolution {
 }
 
 /// A built problem with, per line and plane observation, its residual block (if added).
-type BuiltProblem = (Problem, Vec<Option<usize>>, Vec<Option<usize>>);
+pub type BuiltProblem = (Problem, Vec<Option<usize>>, Vec<Option<usize>>);
 
 const POSE_NAMES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
 
@@ -144,16 +146,59 @@ impl RigGraph {
         l.map_err(|e| PipelineError::Solve(format!("robust loss: {e}")))
     }
 
-    /// Builds the problem of the observations not in `skip_lines` / `skip_planes`.
+    /// Builds the problem of the observations not in `skip_lines` / `skip_planes`, with only
+    /// the views that keep enough factors to fix their pose: a view whose lines turn out
+    /// undefined at the start (and are left out) is left out entirely, so no pose is ever
+    /// in the problem without the factors that determine it.
     fn problem(
         &self,
         skip_lines: &[bool],
         skip_planes: &[bool],
     ) -> Result<BuiltProblem, PipelineError> {
+        let mut skip_l = skip_lines.to_vec();
+        let mut skip_p = skip_planes.to_vec();
+        loop {
+            let built = self.build(&skip_l, &skip_p)?;
+            let (p, lb, pb) = &built;
+            // views with a pose in the problem whose added factors do not meet `usable`
+            let mut added: BTreeMap<u32, (usize, usize)> = BTreeMap::new();
+            for (o, b) in self.lines.iter().zip(lb) {
+                if b.is_some() {
+                    added.entry(o.view).or_default().0 += 1;
+                }
+            }
+            for (o, b) in self.planes.iter().zip(pb) {
+                if b.is_some() {
+                    added.entry(o.view).or_default().1 += 1;
+                }
+            }
+            let short: Vec<u32> = self
+                .target_poses
+                .keys()
+                .filter(|v| p.values().get::<SE3>(&Key::TargetPose(**v)).is_ok())
+                .filter(|v| !added.get(v).is_some_and(|&(l, pl)| supports_pose(l, pl)))
+                .copied()
+                .collect();
+            if short.is_empty() {
+                return Ok(built);
+            }
+            for (i, o) in self.lines.iter().enumerate() {
+                skip_l[i] |= short.contains(&o.view);
+            }
+            for (i, o) in self.planes.iter().enumerate() {
+                skip_p[i] |= short.contains(&o.view);
+            }
+        }
+    }
+
+    /// One build of [`RigGraph::problem`] (views chosen by their observation counts).
+    fn build(
+        &self,
+        skip_lines: &[bool],
+        skip_planes: &[bool],
+    ) -> Result<BuiltProblem, PipelineError> {
         let err = |e: &dyn std::fmt::Display| PipelineError::Solve(e.to_string());
-        // a view enters only with enough observations to fix its pose: 4 lines, or 3 lines
-        // and lidar points (points on the one or two faces a lidar sees do not fix all six
-        // degrees of freedom alone)
+        // a view enters only with enough observations to fix its pose (`supports_pose`)
         let mut per_view: BTreeMap<u32, (usize, usize)> = BTreeMap::new();
         for (i, o) in self.lines.iter().enumerate() {
             if !skip_lines[i] && o.points.len() >= 2 {
@@ -165,18 +210,16 @@ impl RigGraph {
                 per_view.entry(o.view).or_default().1 += 1;
             }
         }
-        let usable = |v: &u32| {
-            per_view
-                .get(v)
-                .is_some_and(|&(l, pl)| l >= 4 || (l >= 3 && pl >= 10))
-        };
+        let usable = |v: &u32| per_view.get(v).is_some_and(|&(l, pl)| supports_pose(l, pl));
         let mut p = Problem::new();
         for c in &self.cameras {
             let key = Key::intrinsics(&c.name);
             p.insert(key.clone(), c.params.clone());
             p.set_coordinate_names(&key, c.kind.param_names())
                 .map_err(|e| err(&e))?;
-            if !c.fixed.is_empty() {
+            if c.fixed.len() >= c.params.len() {
+                p.set_constant(&key).map_err(|e| err(&e))?;
+            } else if !c.fixed.is_empty() {
                 p.set_constant_coordinates(&key, &c.fixed)
                     .map_err(|e| err(&e))?;
             }
@@ -196,6 +239,9 @@ impl RigGraph {
                 p.insert(k.clone(), t);
                 p.set_coordinate_names(&k, &POSE_NAMES)
                     .map_err(|e| err(&e))?;
+                if l.extrinsic_fixed {
+                    p.set_constant(&k).map_err(|e| err(&e))?;
+                }
             }
         }
         for (&v, t) in &self.target_poses {
@@ -259,41 +305,67 @@ impl RigGraph {
     /// Solves robustly, rejects outliers (residual RMS beyond `max(3 · 1.4826 · MAD, 2σ)` of
     /// the kind's median), and solves again from the first solution when any were rejected.
     pub fn solve(&self, options: &SolverOptions) -> Result<GraphSolution, PipelineError> {
-        let mut skip_l = vec![false; self.lines.len()];
-        let mut skip_p = vec![false; self.planes.len()];
-        let (mut problem, lb, pb) = self.problem(&skip_l, &skip_p)?;
-        let mut summary = crate::solve::solve(&mut problem, options)
+        let first = self.solve_kept(
+            &vec![false; self.lines.len()],
+            &vec![false; self.planes.len()],
+            options,
+        )?;
+        let as_option = |v: &[f64]| -> Vec<Option<f64>> {
+            v.iter().map(|x| x.is_finite().then_some(*x)).collect()
+        };
+        let bad_l = outliers(&as_option(&first.line_rms_px), self.sigma_px);
+        let bad_p = outliers(&as_option(&first.plane_abs_m), self.sigma_m);
+        if !bad_l.iter().chain(&bad_p).any(|&b| b) {
+            return Ok(first);
+        }
+        let mut next = self.clone();
+        next.update_from(&first.problem);
+        next.solve_kept(&bad_l, &bad_p, options)
+    }
+
+    /// One robust solve of the observations not in `skip_lines` / `skip_planes` (which are
+    /// reported as rejected), without outlier rejection.
+    pub fn solve_kept(
+        &self,
+        skip_lines: &[bool],
+        skip_planes: &[bool],
+        options: &SolverOptions,
+    ) -> Result<GraphSolution, PipelineError> {
+        let (mut problem, lb, pb) = self.problem(skip_lines, skip_planes)?;
+        let summary = crate::solve::solve(&mut problem, options)
             .map_err(|e| PipelineError::Solve(e.to_string()))?;
         let (lr, pr) = residuals(&problem, &lb, &pb);
-        let bad_l = outliers(&lr, self.sigma_px);
-        let bad_p = outliers(&pr, self.sigma_m);
-        if bad_l.iter().chain(&bad_p).any(|&b| b) {
-            skip_l = bad_l;
-            skip_p = bad_p;
-            let mut next = self.clone();
-            next.update_from(&problem);
-            let (mut p2, lb2, pb2) = next.problem(&skip_l, &skip_p)?;
-            summary = crate::solve::solve(&mut p2, options)
-                .map_err(|e| PipelineError::Solve(e.to_string()))?;
-            let (lr2, pr2) = residuals(&p2, &lb2, &pb2);
-            problem = p2;
-            return Ok(GraphSolution {
-                problem,
-                summary,
-                rejected_lines: indices(&skip_l),
-                rejected_planes: indices(&skip_p),
-                line_rms_px: lr2.into_iter().map(|r| r.unwrap_or(f64::NAN)).collect(),
-                plane_abs_m: pr2.into_iter().map(|r| r.unwrap_or(f64::NAN)).collect(),
-            });
-        }
         Ok(GraphSolution {
             problem,
             summary,
-            rejected_lines: Vec::new(),
-            rejected_planes: Vec::new(),
+            rejected_lines: indices(skip_lines),
+            rejected_planes: indices(skip_planes),
             line_rms_px: lr.into_iter().map(|r| r.unwrap_or(f64::NAN)).collect(),
             plane_abs_m: pr.into_iter().map(|r| r.unwrap_or(f64::NAN)).collect(),
         })
+    }
+
+    /// The problem of `solution`'s kept observations rebuilt at this graph's values (call
+    /// [`RigGraph::update_from`] with the solution first): the covariance is computed on it,
+    /// so a view whose factors all became undefined at the solution (a model line behind the
+    /// camera) is left out instead of making the information matrix singular.
+    /// Returns the problem with, per line and plane observation, its residual block (if in).
+    pub fn problem_at(&self, solution: &GraphSolution) -> Result<BuiltProblem, PipelineError> {
+        let (skip_l, skip_p) = self.rejected_masks(solution);
+        self.problem(&skip_l, &skip_p)
+    }
+
+    /// `solution`'s rejected observations as masks over this graph's lines and planes.
+    pub fn rejected_masks(&self, solution: &GraphSolution) -> (Vec<bool>, Vec<bool>) {
+        let mut skip_l = vec![false; self.lines.len()];
+        for &i in &solution.rejected_lines {
+            skip_l[i] = true;
+        }
+        let mut skip_p = vec![false; self.planes.len()];
+        for &i in &solution.rejected_planes {
+            skip_p[i] = true;
+        }
+        (skip_l, skip_p)
     }
 
     /// Copies the solved values of every variable back into this graph.
@@ -322,6 +394,13 @@ impl RigGraph {
             }
         }
     }
+}
+
+/// Whether `lines` matched lines and `plane_points` lidar points can fix a view's pose: 4
+/// lines, or 3 lines and lidar points (points on the one or two faces a lidar sees do not fix
+/// all six degrees of freedom alone).
+fn supports_pose(lines: usize, plane_points: usize) -> bool {
+    lines >= 4 || (lines >= 3 && plane_points >= 10)
 }
 
 fn indices(b: &[bool]) -> Vec<usize> {

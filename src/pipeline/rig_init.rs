@@ -33,6 +33,11 @@ pub struct RigInit {
     /// Per `(camera, view)`: index of the symmetry that maps the camera's target frame onto
     /// the shared one.
     pub symmetry: BTreeMap<(String, u32), usize>,
+    /// `(camera, view)`s whose target pose disagrees with the other cameras' at the same
+    /// view: a wrong match, left out of the joint solve.
+    pub excluded: std::collections::BTreeSet<(String, u32)>,
+    /// Per-view details for `-v`.
+    pub details: Vec<String>,
     /// Per lidar: the SDP certificate in words.
     pub certificates: Vec<(String, String)>,
     /// One line for the progress output.
@@ -211,6 +216,29 @@ pub fn initialise_rig(
         match relative_pose(anchor, s, symmetries, rel_guess) {
             Some((t, syms, n)) if n >= 2 => {
                 parts.push(format!("{}↔{} from {n} common views", anchor.name, s.name));
+                for (v, t_a) in &anchor.poses {
+                    let Some(t_c) = s.poses.get(v) else { continue };
+                    let (k, d) = (0..symmetries.len())
+                        .map(|k| {
+                            let rel = t_a.compose(&symmetries[k]).compose(&t_c.inverse());
+                            (k, pose_distance(&t, &rel, 1.0))
+                        })
+                        .min_by(|a, b| a.1.total_cmp(&b.1))
+                        .expect("the identity is always a symmetry");
+                    out.details.push(format!(
+                        "{} view {v}: relative pose {:.2}° (1 m = 1 rad) from {}↔{}'s consensus \
+                         (symmetry {k}){}",
+                        s.name,
+                        d.to_degrees(),
+                        anchor.name,
+                        s.name,
+                        if syms.contains_key(v) {
+                            ""
+                        } else {
+                            ": disagrees"
+                        }
+                    ));
+                }
                 t_anchor.insert(s.name.clone(), t);
                 for (v, k) in syms {
                     out.symmetry.insert((s.name.clone(), v), k);
@@ -315,18 +343,53 @@ pub fn initialise_rig(
             .insert(name.clone(), t_ref_anchor.compose(t));
     }
     // target poses: from the anchor where it saw the view, else from another placed camera
-    for s in std::iter::once(anchor).chain(stages.iter().filter(|s| s.name != anchor.name)) {
+    for (v, t) in &anchor.poses {
+        out.t_ref_target.insert(*v, t_ref_anchor.compose(t));
+    }
+    for s in stages.iter().filter(|s| s.name != anchor.name) {
         let Some(t_ref_cam) = out.t_ref_sensor.get(&s.name).copied() else {
             continue;
         };
         for (v, t_cam_target) in &s.poses {
-            if out.t_ref_target.contains_key(v) {
-                continue;
+            if out.symmetry.contains_key(&(s.name.clone(), *v)) {
+                continue; // chosen by the consensus
             }
-            let k = *out.symmetry.entry((s.name.clone(), *v)).or_insert(0);
-            out.t_ref_target
-                .insert(*v, t_ref_cam.compose(t_cam_target).compose(&symmetries[k]));
+            let placed = |k: usize| t_ref_cam.compose(t_cam_target).compose(&symmetries[k]);
+            // the shared pose of this view, or of the nearest view in time (views are
+            // numbered in time order and the target moves little between them)
+            let near = out.t_ref_target.get(v).copied().or_else(|| {
+                out.t_ref_target
+                    .iter()
+                    .min_by_key(|(w, _)| w.abs_diff(*v))
+                    .map(|(_, t)| *t)
+            });
+            let Some(near) = near else {
+                out.symmetry.insert((s.name.clone(), *v), 0);
+                out.t_ref_target.insert(*v, placed(0));
+                continue;
+            };
+            let (k, d) = (0..symmetries.len())
+                .map(|k| (k, pose_distance(&near, &placed(k), 1.0)))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .expect("the identity is always a symmetry");
+            if out.t_ref_target.contains_key(v) {
+                // a view both saw that disagrees with the consensus: this camera's
+                // match there is wrong, its lines stay out of the joint solve
+                if d > 3f64.to_radians() {
+                    out.excluded.insert((s.name.clone(), *v));
+                    continue;
+                }
+            } else {
+                out.t_ref_target.insert(*v, placed(k));
+            }
+            out.symmetry.insert((s.name.clone(), *v), k);
         }
+    }
+    let n_excluded = out.excluded.len();
+    if n_excluded > 0 {
+        parts.push(format!(
+            "{n_excluded} camera view(s) disagree with the stereo consensus and are left out"
+        ));
     }
     out.summary = if parts.is_empty() {
         format!("rig: {} placed", anchor.name)
