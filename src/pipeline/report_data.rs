@@ -370,6 +370,7 @@ mod tests {
         g.lidars.push(GraphLidar {
             name: "lid".into(),
             t_rig_lidar: Some(SE3::from_xyz_rpy_deg([-0.1, 0.0, 0.0], [0.0; 3])),
+            extrinsic_fixed: false,
         });
         g.target_poses
             .insert(0, SE3::from_xyz_rpy_deg([0.0, 0.0, 2.0], [0.0; 3]));
