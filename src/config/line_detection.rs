@@ -1,7 +1,13 @@
-//! Line-detection options of the cameras, all optional with defaults from the LECalib method
-//! document (`shared/seeds/`): events of a window become the cloud `(x, y, c_z·t)`, each
-//! event's k nearest neighbours give a normal, region growing gives spatio-temporal planes and
-//! each plane yields image lines.
+//! Line-detection options of the cameras, all optional: events of a window become the cloud
+//! `(x, y, c_z·t)`, each event's k nearest neighbours give a normal, region growing gives
+//! spatio-temporal planes and each plane yields image lines (the LECalib method document in
+//! `shared/seeds/`, steps A–D).
+//!
+//! The defaults documented here are the ones the event pipeline really uses: a key left out
+//! keeps the resolution-scaled default of `rigcal::events::LineParams::for_sensor` (see
+//! `LineParams::from_rig`). They differ from the method document's suggestions where
+//! measurements said so: `c_z` is measured per window instead of fixed at 3000–8000 px/s, and
+//! `k` is 16 instead of 20–50 (same accuracy on the simulator tests, twice the speed).
 
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -14,19 +20,22 @@ use super::span::Spanned;
 pub struct EventLineDetection {
     /// Length of one event window, milliseconds (> 0). Default 50.
     pub window_ms: Option<Spanned<f64>>,
-    /// Time scale `c_z` of the cloud `(x, y, c_z·t)`, pixels per second (> 0); the method
-    /// suggests 3000–8000. Default 5000.
+    /// Time scale `c_z` of the cloud `(x, y, c_z·t)`, pixels per second (> 0). Default: measured
+    /// per window, half the window's median normal edge speed (the method document's fixed
+    /// 3000–8000 suits sub-millisecond windows of fast motion only).
     pub c_z_px_per_s: Option<Spanned<f64>>,
-    /// Neighbours per event for the normal estimate (≥ 3); the method suggests 20–50.
-    /// Default 30.
+    /// Neighbours per event for the normal estimate and region growing (3..=128); the method
+    /// suggests 20–50 (more robust, slower). Default 16.
     pub k_neighbours: Option<Spanned<u32>>,
     /// Thickness tolerance of a spatio-temporal plane, pixels of the scaled cloud (> 0).
     /// Default 1.5.
     pub plane_thickness_px: Option<Spanned<f64>>,
-    /// Shortest image line kept, pixels (> 0). Default 40.
+    /// Shortest image line kept, pixels (> 0). Default `max(10, 2 %` of the
+    /// sensor diagonal`)`: 29.4 px on a 1280×720 EVK4, 10 px on a 346×260 DAVIS346.
     pub min_length_px: Option<Spanned<f64>>,
-    /// Radius of the optional denoising (drop events with no neighbour within it), pixels
-    /// (> 0). Default: no denoising.
+    /// Radius of the radius-outlier denoising (drop events with fewer than 3 other events
+    /// within it), pixels of the scaled cloud (> 0). Default 3 (denoising is always on; the
+    /// neighbour search radius, 5 px, grows to this radius when it is larger).
     pub denoise_radius_px: Option<Spanned<f64>>,
 }
 
@@ -35,25 +44,28 @@ impl EventLineDetection {
     pub fn window_ms(&self) -> f64 {
         self.window_ms.as_ref().map_or(50.0, |v| **v)
     }
-    /// `c_z_px_per_s`, default 5000.
-    pub fn c_z_px_per_s(&self) -> f64 {
-        self.c_z_px_per_s.as_ref().map_or(5000.0, |v| **v)
+    /// `c_z_px_per_s`; `None` (the default) when it is to be measured per window.
+    pub fn c_z_px_per_s(&self) -> Option<f64> {
+        self.c_z_px_per_s.as_ref().map(|v| **v)
     }
-    /// `k_neighbours`, default 30.
+    /// `k_neighbours`, default 16.
     pub fn k_neighbours(&self) -> u32 {
-        self.k_neighbours.as_ref().map_or(30, |v| **v)
+        self.k_neighbours.as_ref().map_or(16, |v| **v)
     }
     /// `plane_thickness_px`, default 1.5.
     pub fn plane_thickness_px(&self) -> f64 {
         self.plane_thickness_px.as_ref().map_or(1.5, |v| **v)
     }
-    /// `min_length_px`, default 40.
-    pub fn min_length_px(&self) -> f64 {
-        self.min_length_px.as_ref().map_or(40.0, |v| **v)
+    /// `min_length_px` for a `width × height` sensor, default `max(10, 2 %` of the diagonal`)`.
+    pub fn min_length_px(&self, width: u32, height: u32) -> f64 {
+        self.min_length_px.as_ref().map_or(
+            (0.02 * (width as f64).hypot(height as f64)).max(10.0),
+            |v| **v,
+        )
     }
-    /// `denoise_radius_px`, default `None` (off).
-    pub fn denoise_radius_px(&self) -> Option<f64> {
-        self.denoise_radius_px.as_ref().map(|v| **v)
+    /// `denoise_radius_px`, default 3.
+    pub fn denoise_radius_px(&self) -> f64 {
+        self.denoise_radius_px.as_ref().map_or(3.0, |v| **v)
     }
     /// The positive-number options present, for validation.
     pub(crate) fn positive_entries(&self) -> Vec<(&'static str, &Spanned<f64>)> {

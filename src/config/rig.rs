@@ -264,7 +264,7 @@ square_m = 0.05
         assert_eq!(rig.lidar[0].min_range_m(), 0.5);
         assert_eq!(rig.lidar[0].intensity_field(), "intensity");
         assert_eq!(rig.event_camera[0].line_detection.window_ms(), 50.0);
-        assert_eq!(rig.event_camera[0].line_detection.c_z_px_per_s(), 5000.0);
+        assert_eq!(rig.event_camera[0].line_detection.c_z_px_per_s(), None);
         // Spans point at the value's text.
         let name = &rig.event_camera[0].name;
         assert_eq!(&RIG[name.span()], "\"left\"");

@@ -181,26 +181,15 @@ impl LineParams {
     /// neighbour search to at least that radius).
     pub fn from_rig(width: u32, height: u32, opts: &EventLineDetection) -> Self {
         let mut p = LineParams::for_sensor(width, height);
-        if let Some(cz) = &opts.c_z_px_per_s {
-            p.time_scale_px_per_s = Some(**cz);
-        }
-        if let Some(k) = &opts.k_neighbours {
-            p.k_neighbours = **k as usize;
-        }
-        if let Some(t) = &opts.plane_thickness_px {
-            p.thickness_px = **t;
-        }
-        if let Some(l) = &opts.min_length_px {
-            p.min_length_px = **l;
-        }
-        if let Some(r) = &opts.denoise_radius_px {
-            let d = p.denoise.take().unwrap_or_default();
-            p.denoise = Some(DenoiseParams {
-                radius_px: **r,
-                ..d
-            });
-            p.neighbour_radius_px = p.neighbour_radius_px.max(**r);
-        }
+        // The accessors carry the documented defaults, equal to `for_sensor`'s (tested).
+        p.time_scale_px_per_s = opts.c_z_px_per_s();
+        p.k_neighbours = opts.k_neighbours() as usize;
+        p.thickness_px = opts.plane_thickness_px();
+        p.min_length_px = opts.min_length_px(width, height);
+        let r = opts.denoise_radius_px();
+        let d = p.denoise.take().unwrap_or_default();
+        p.denoise = Some(DenoiseParams { radius_px: r, ..d });
+        p.neighbour_radius_px = p.neighbour_radius_px.max(r);
         p
     }
 }
@@ -610,8 +599,12 @@ mod tests {
 
     #[test]
     fn rig_options_override_only_the_keys_given() {
+        // The rig file's documented defaults are the events module's.
+        for (w, h) in [(346, 260), (640, 480), (1280, 720)] {
+            let d = LineParams::from_rig(w, h, &EventLineDetection::default());
+            assert_eq!(d, LineParams::for_sensor(w, h), "{w}x{h}");
+        }
         let none = LineParams::from_rig(1280, 720, &EventLineDetection::default());
-        assert_eq!(none, LineParams::for_sensor(1280, 720));
         let opts = EventLineDetection {
             c_z_px_per_s: Some(Spanned::new(0..0, 4000.0)),
             k_neighbours: Some(Spanned::new(0..0, 24)),

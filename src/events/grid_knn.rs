@@ -10,6 +10,14 @@
 //! The result is exact and deterministic: the `k` points with the smallest squared distance,
 //! ties broken by the smaller index, whatever the visiting order. The cell size grows for
 //! clouds spread over a huge area, so the grid never has more than `max(4n, 2²⁰)` cells.
+//!
+//! Event clouds get a faster path: when every `x` and `y` is an integer and the cell is 1 px,
+//! all points of a cell share their `(x, y)`, so the squared distance from a query to any of
+//! them is exactly `dx² + dy² + dz²` with `(dx, dy)` the cell offset. Cells are then visited in
+//! order of that exact `dx² + dy²` (not of a gap bound, which visits about twice as many cells)
+//! and a cell's points are read from its contiguous `z` list alone, never from the point array.
+//! The sums are the same `f32` operations in the same order as the general path, so both paths
+//! return bit-identical results.
 
 /// A cloud bucketed by `(x, y)` cell, each cell sorted by `z`.
 pub struct GridKnn {
@@ -23,6 +31,8 @@ pub struct GridKnn {
     items: Vec<u32>,
     /// `z` of `items`.
     zs: Vec<f32>,
+    /// Every `x`, `y` is an integer and the cell is 1: the exact-offset path applies.
+    integer_pixels: bool,
 }
 
 /// Largest cell offset visited, per axis, beyond which a cell is never searched (radius
@@ -49,6 +59,10 @@ impl GridKnn {
         let max_cells = (4 * n).max(1 << 20) as f64;
         let area = ((hi[0] - lo[0]) as f64 + 1.0) * ((hi[1] - lo[1]) as f64 + 1.0);
         let cell = (area / max_cells).sqrt().max(1.0) as f32;
+        let integer_pixels = cell == 1.0
+            && points
+                .iter()
+                .all(|p| p[0] == p[0].trunc() && p[1] == p[1].trunc());
         let cols = ((hi[0] - lo[0]) / cell) as usize + 1;
         let rows = ((hi[1] - lo[1]) / cell) as usize + 1;
         let mut g = GridKnn {
@@ -59,6 +73,7 @@ impl GridKnn {
             start: vec![0; cols * rows + 1],
             items: Vec::with_capacity(n),
             zs: Vec::with_capacity(n),
+            integer_pixels,
         };
         let cells: Vec<u32> = points.iter().map(|p| g.cell_of(p) as u32).collect();
         for &c in &cells {
@@ -100,13 +115,20 @@ impl GridKnn {
 
     /// Cell offsets `(dx, dy)` reachable within `radius`, with the smallest squared distance
     /// from any point of the centre cell to any point of that cell, sorted by it (then by
-    /// offset, for determinism).
+    /// offset, for determinism). On integer pixels (see the module docs) that distance is the
+    /// exact `dx² + dy²`.
     pub fn offsets(&self, radius: f64) -> Vec<(f32, i32, i32)> {
         let reach = ((radius / self.cell as f64).ceil() as i64 + 1).min(MAX_REACH);
         let mut v = Vec::new();
         for dy in -reach..=reach {
             for dx in -reach..=reach {
-                let gap = |d: i64| (d.abs() - 1).max(0) as f64 * self.cell as f64;
+                let gap = |d: i64| {
+                    if self.integer_pixels {
+                        d.abs() as f64
+                    } else {
+                        (d.abs() - 1).max(0) as f64 * self.cell as f64
+                    }
+                };
                 let lb = gap(dx).powi(2) + gap(dy).powi(2);
                 if lb <= radius * radius {
                     v.push((lb as f32, dx as i32, dy as i32));
@@ -132,6 +154,9 @@ impl GridKnn {
         out.clear();
         if k == 0 {
             return;
+        }
+        if self.integer_pixels {
+            return self.nearest_on_pixels(points[i], i, k, r2, offsets, out);
         }
         let q = points[i];
         let (cx, cy) = self.cell_xy(&q);
@@ -199,6 +224,86 @@ impl GridKnn {
                 }
                 let at = out.partition_point(|e| (e.0, e.1) < (key.0, key.1));
                 out.insert(at, key);
+            }
+        }
+    }
+}
+
+impl GridKnn {
+    /// [`GridKnn::nearest`] on integer pixels: `offsets` carry the exact `dx² + dy²` of every
+    /// point of their cell, so a point's squared distance is `lb + dz²`, the same `f32` sum
+    /// `(dx² + dy²) + dz²` as the general path computes from the coordinates.
+    #[inline]
+    fn nearest_on_pixels(
+        &self,
+        q: [f32; 3],
+        i: usize,
+        k: usize,
+        r2: f32,
+        offsets: &[(f32, i32, i32)],
+        out: &mut Vec<(f32, u32)>,
+    ) {
+        let (cx, cy) = self.cell_xy(&q);
+        let (cx, cy) = (cx as i64, cy as i64);
+        let (cols, rows) = (self.cols as i64, self.rows as i64);
+        let mut worst = r2;
+        for &(lb, dx, dy) in offsets {
+            if lb > worst {
+                break;
+            }
+            let (x, y) = (cx + dx as i64, cy + dy as i64);
+            if x < 0 || y < 0 || x >= cols || y >= rows {
+                continue;
+            }
+            let c = (y * cols + x) as usize;
+            let (a, b) = (self.start[c] as usize, self.start[c + 1] as usize);
+            if a == b {
+                continue;
+            }
+            let zs = &self.zs[a..b];
+            let pos = zs.partition_point(|&z| z < q[2]);
+            let (mut lo, mut hi) = (pos, pos);
+            loop {
+                let dz_lo = if lo > 0 {
+                    q[2] - zs[lo - 1]
+                } else {
+                    f32::INFINITY
+                };
+                let dz_hi = if hi < zs.len() {
+                    zs[hi] - q[2]
+                } else {
+                    f32::INFINITY
+                };
+                let (dz, j) = if dz_lo <= dz_hi {
+                    if lo == 0 {
+                        break;
+                    }
+                    lo -= 1;
+                    (dz_lo, lo)
+                } else {
+                    hi += 1;
+                    (dz_hi, hi - 1)
+                };
+                let d2 = lb + dz * dz;
+                if d2 > worst {
+                    break;
+                }
+                let item = self.items[a + j];
+                if item as usize == i {
+                    continue;
+                }
+                if out.len() == k {
+                    let last = out[k - 1];
+                    if (d2, item) >= last {
+                        continue;
+                    }
+                    out.pop();
+                }
+                let at = out.partition_point(|e| (e.0, e.1) < (d2, item));
+                out.insert(at, (d2, item));
+                if out.len() == k {
+                    worst = out[k - 1].0;
+                }
             }
         }
     }

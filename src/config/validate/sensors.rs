@@ -182,17 +182,17 @@ pub(super) fn check_line_detection(c: &mut Checker<'_>, rig: &RigFile) {
             );
         }
         if let Some(k) = &ld.k_neighbours
-            && **k < 3
+            && !(3..=128).contains(&**k)
         {
             c.at(
                 k,
                 format!(
-                    "camera `{}`: line_detection.k_neighbours must be at least 3, found {}",
+                    "camera `{}`: line_detection.k_neighbours must be between 3 and 128, found {}",
                     cam.name.as_str(),
                     **k
                 ),
             )
-            .hint("a plane normal needs 3 or more neighbours; the method suggests 20–50");
+            .hint("a plane normal needs 3 or more neighbours; the default is 16");
         }
     }
     for cam in &rig.frame_camera {
