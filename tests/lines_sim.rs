@@ -15,6 +15,13 @@ fn simulated_box_edges_are_found_and_accurate() {
     for (i, t0) in [0.6, 1.4].into_iter().enumerate() {
         total.add(&score_window(&s, 1.0, i as u64, t0, t0 + 0.05, 50.0));
     }
+    eprintln!(
+        "recall {:.3} precision {:.3} rms {:.3} px worst angle {:.3}°: {total:?}",
+        total.recall(),
+        total.precision(),
+        total.rms_px(),
+        total.worst_angle_deg
+    );
     assert!(total.edges >= 10, "{total:?}");
     assert!(
         total.recall() >= 0.95,
@@ -31,10 +38,9 @@ fn simulated_box_edges_are_found_and_accurate() {
         "rms {:.3} px: {total:?}",
         total.rms_px()
     );
-    // The issue asks ≤ 0.2° for every line; measured worst cases reach ≈ 0.4° (see the
-    // example's table), so this bound guards against regressions, not the target.
+    // The issue's bound: angle error ≤ 0.2° for every matched edge ≥ 50 px.
     assert!(
-        total.worst_angle_deg <= 0.5,
+        total.worst_angle_deg <= 0.2,
         "angle {:.3}°: {total:?}",
         total.worst_angle_deg
     );

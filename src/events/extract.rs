@@ -14,6 +14,7 @@ use crate::events::line_merging::{Candidate, merge_fragments};
 use crate::events::normals::local_planes;
 use crate::events::plane_frame::split_at_gaps;
 use crate::events::segmentation::segment_planes;
+use crate::events::support_growth::{GrowthContext, grow_support};
 use crate::events::time_scale::median_normal_speed;
 use crate::events::window::{Window, check_chunk, split_windows};
 use crate::events::{LineError, LineParams, Windowing};
@@ -180,6 +181,27 @@ pub fn detect_lines(
             }
         }
     }
+    // Guided growth: each fragment collects the window's events along its moving line.
+    let event_of = |it: u32| r.start + cloud.event_index[it as usize] as usize;
+    let zs_of = |t: i64| (t - t_ref) as f64 * cz * 1e-9;
+    let ctx = GrowthContext {
+        points: &cloud.points,
+        grid: &lp.grid,
+        event_of: &event_of,
+        z_range: [zs_of(window.t_start_ns), zs_of(window.t_end_ns)],
+        size: [params.width, params.height],
+        t_ref_ns: t_ref,
+        t_start_ns: window.t_start_ns,
+        t_end_ns: window.t_end_ns,
+        time_scale_px_per_s: cz,
+    };
+    let cands: Vec<Candidate> = cands
+        .into_iter()
+        .map(|c| match grow_support(&c, &ctx, params) {
+            Some(g) if g.fit.plane.rms <= 1.25 * c.fit.plane.rms.max(0.2) => g,
+            _ => c,
+        })
+        .collect();
     let cands = merge_fragments(cands, t_ref, window.t_start_ns, window.t_end_ns, cz, params);
     let mut lines: Vec<DetectedLine> = Vec::new();
     for mut c in cands {

@@ -230,6 +230,22 @@ impl GridKnn {
 }
 
 impl GridKnn {
+    /// The points of pixel `(x, y)` (indices and their `z`, sorted by `z`), empty outside the
+    /// cloud's bounding box; `None` unless every point is on an integer pixel and the cell is
+    /// 1 px (then a cell is exactly one pixel).
+    pub fn pixel(&self, x: i64, y: i64) -> Option<(&[u32], &[f32])> {
+        if !self.integer_pixels {
+            return None;
+        }
+        let (cx, cy) = (x - self.origin[0] as i64, y - self.origin[1] as i64);
+        if cx < 0 || cy < 0 || cx >= self.cols as i64 || cy >= self.rows as i64 {
+            return Some((&[], &[]));
+        }
+        let c = cy as usize * self.cols + cx as usize;
+        let r = self.start[c] as usize..self.start[c + 1] as usize;
+        Some((&self.items[r.clone()], &self.zs[r]))
+    }
+
     /// [`GridKnn::nearest`] on integer pixels: `offsets` carry the exact `dx² + dy²` of every
     /// point of their cell, so a point's squared distance is `lb + dz²`, the same `f32` sum
     /// `(dx² + dy²) + dz²` as the general path computes from the coordinates.
@@ -373,5 +389,10 @@ mod tests {
         g.nearest(&pts, 50_000, 4, 25.0, &offs, &mut out);
         assert_eq!(out, brute(&pts, 50_000, 4, 25.0));
         assert!(GridKnn::new(&[[f32::NAN, 0.0, 0.0]]).is_none());
+        let (items, zs) = g.pixel(3, 4).expect("integer pixels");
+        assert_eq!((items.len(), zs[0], items[0]), (100_000, 0.0, 0));
+        assert!(g.pixel(2, 4).expect("integer pixels").0.is_empty());
+        let reals = GridKnn::new(&[[0.5, 0.0, 0.0], [3.0, 1.0, 0.0]]).expect("finite cloud");
+        assert!(reals.pixel(0, 0).is_none());
     }
 }

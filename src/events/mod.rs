@@ -37,6 +37,7 @@ pub mod params;
 pub mod plane_frame;
 pub mod raster;
 pub mod segmentation;
+pub mod support_growth;
 pub mod time_scale;
 pub mod tracking;
 pub mod window;

@@ -25,6 +25,8 @@ pub struct LocalPlanes {
     pub curvature: Vec<f32>,
     /// Radius-outlier flag per point.
     pub noise: Vec<bool>,
+    /// The grid the neighbours were searched on (reused by support growth).
+    pub grid: GridKnn,
 }
 
 /// Marker for a missing neighbour.
@@ -128,6 +130,7 @@ pub fn local_planes(
         normals,
         curvature,
         noise,
+        grid,
     })
 }
 

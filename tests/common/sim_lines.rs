@@ -273,6 +273,15 @@ pub fn score_window(
             ok = true;
             matched[ti] = true;
             if counts(ti) {
+                if std::env::var_os("SIM_LINES_VERBOSE").is_some() {
+                    eprintln!(
+                        "  detection of edge {:2} (len {:5.0}, det len {:5.0}): angle {:.3}°",
+                        t.edge,
+                        t.length(),
+                        d.length(),
+                        ang
+                    );
+                }
                 sc.worst_angle_deg = sc.worst_angle_deg.max(ang);
                 let tl = t.line();
                 for j in 0..=10 {
