@@ -262,18 +262,50 @@ impl GridKnn {
         let (cx, cy) = self.cell_xy(&q);
         let (cx, cy) = (cx as i64, cy as i64);
         let (cols, rows) = (self.cols as i64, self.rows as i64);
+        // An offset in use has dx² + dy² = lb ≤ r2, so queries at least √r2 cells from the
+        // border need no bounds check per cell.
+        let reach = (r2.max(0.0).sqrt().ceil() as i64).min(MAX_REACH) + 1;
+        let interior = cx >= reach && cy >= reach && cx + reach < cols && cy + reach < rows;
+        let centre = cy * cols + cx;
         let mut worst = r2;
+        let offer = |d2: f32, item: u32, out: &mut Vec<(f32, u32)>, worst: &mut f32| {
+            if out.len() == k {
+                if (d2, item) >= out[k - 1] {
+                    return;
+                }
+                out.pop();
+            }
+            let at = out.partition_point(|e| (e.0, e.1) < (d2, item));
+            out.insert(at, (d2, item));
+            if out.len() == k {
+                *worst = out[k - 1].0;
+            }
+        };
         for &(lb, dx, dy) in offsets {
             if lb > worst {
                 break;
             }
-            let (x, y) = (cx + dx as i64, cy + dy as i64);
-            if x < 0 || y < 0 || x >= cols || y >= rows {
-                continue;
-            }
-            let c = (y * cols + x) as usize;
+            let c = if interior {
+                (centre + dy as i64 * cols + dx as i64) as usize
+            } else {
+                let (x, y) = (cx + dx as i64, cy + dy as i64);
+                if x < 0 || y < 0 || x >= cols || y >= rows {
+                    continue;
+                }
+                (y * cols + x) as usize
+            };
             let (a, b) = (self.start[c] as usize, self.start[c + 1] as usize);
             if a == b {
+                continue;
+            }
+            if b == a + 1 {
+                // One event on this pixel (the common case): no search.
+                let dz = self.zs[a] - q[2];
+                let d2 = lb + dz * dz;
+                let item = self.items[a];
+                if d2 <= worst && item as usize != i {
+                    offer(d2, item, out, &mut worst);
+                }
                 continue;
             }
             let zs = &self.zs[a..b];
@@ -308,18 +340,7 @@ impl GridKnn {
                 if item as usize == i {
                     continue;
                 }
-                if out.len() == k {
-                    let last = out[k - 1];
-                    if (d2, item) >= last {
-                        continue;
-                    }
-                    out.pop();
-                }
-                let at = out.partition_point(|e| (e.0, e.1) < (d2, item));
-                out.insert(at, (d2, item));
-                if out.len() == k {
-                    worst = out[k - 1].0;
-                }
+                offer(d2, item, out, &mut worst);
             }
         }
     }
