@@ -10,7 +10,7 @@ use crate::events::backprojection::fit_line;
 use crate::events::cloud::SpacetimeCloud;
 use crate::events::detected_line::{DetectedLine, SupportEvent, WindowLines, WindowOutcome};
 use crate::events::hot_pixels::PixelCounts;
-use crate::events::line_merging::{Candidate, merge_fragments};
+use crate::events::line_merging::{Candidate, drop_shadows, merge_fragments};
 use crate::events::normals::local_planes;
 use crate::events::plane_frame::split_at_gaps;
 use crate::events::segmentation::segment_planes;
@@ -203,6 +203,7 @@ pub fn detect_lines(
         })
         .collect();
     let cands = merge_fragments(cands, t_ref, window.t_start_ns, window.t_end_ns, cz, params);
+    let cands = drop_shadows(cands, params);
     let mut lines: Vec<DetectedLine> = Vec::new();
     for mut c in cands {
         // Support in event (time) order.

@@ -7,8 +7,15 @@
 //! as good as the worse of the two (`rms ≤ 1.25·max(rms)`). Pairs are tried best-first
 //! (smallest angle) and the pass repeats until nothing merges, so the result does not depend on
 //! the fragments' order in memory.
+//!
+//! A short candidate lying inside a longer one ([`drop_shadows`]) — both ends within
+//! `2·thickness_px` of the longer line at the window's start and at its end, its extent inside
+//! the longer one's — is a second, weaker plane of the same edge (a later threshold crossing, a
+//! fragment whose refit did not merge): it is dropped, so an edge is measured once, by its
+//! longest, best-determined line.
 
 use crate::events::backprojection::{LineFit, fit_line};
+use crate::events::detected_line::ImageLine;
 use crate::events::params::LineParams;
 
 /// One line candidate: its support (cloud points and event indices) and its fit.
@@ -142,5 +149,84 @@ pub fn merge_fragments(
                 (false, _) => Some(c),
             })
             .collect();
+    }
+}
+
+/// Drops candidates that are shadows of a longer one (see the module docs). Candidates are
+/// compared longest first (ties by order), so the result does not depend on memory order
+/// beyond ties.
+pub fn drop_shadows(cands: Vec<Candidate>, params: &LineParams) -> Vec<Candidate> {
+    let tol = 2.0 * params.thickness_px;
+    let cos_merge = params.merge_angle_deg.to_radians().cos();
+    let mut order: Vec<usize> = (0..cands.len()).collect();
+    let len = |c: &Candidate| c.fit.start.length().max(c.fit.end.length());
+    order.sort_by(|&i, &j| len(&cands[j]).total_cmp(&len(&cands[i])).then(i.cmp(&j)));
+    let inside = |short: &ImageLine, long: &ImageLine| {
+        let (a, b) = (short.coeffs, long.coeffs);
+        if (a[0] * b[0] + a[1] * b[1]).abs() < cos_merge {
+            return false;
+        }
+        let dir = long.direction();
+        let s = |p: [f64; 2]| dir[0] * p[0] + dir[1] * p[1];
+        let (l0, l1) = (s(long.endpoints[0]), s(long.endpoints[1]));
+        let (lo, hi) = (l0.min(l1) - tol, l0.max(l1) + tol);
+        short
+            .endpoints
+            .iter()
+            .all(|&p| (b[0] * p[0] + b[1] * p[1] + b[2]).abs() <= tol && s(p) >= lo && s(p) <= hi)
+    };
+    let mut keep = vec![true; cands.len()];
+    for (n, &i) in order.iter().enumerate() {
+        for &j in &order[n + 1..] {
+            if keep[j]
+                && keep[i]
+                && inside(&cands[j].fit.start, &cands[i].fit.start)
+                && inside(&cands[j].fit.end, &cands[i].fit.end)
+            {
+                keep[j] = false;
+            }
+        }
+    }
+    cands
+        .into_iter()
+        .zip(keep)
+        .filter_map(|(c, k)| k.then_some(c))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A candidate on the moving line `x = x0 + 100·t` over rows `rows` (20 ms, c_z 1000).
+    fn cand(x0: f64, rows: std::ops::Range<u32>) -> Candidate {
+        let p = LineParams::for_sensor(640, 480);
+        let mut pts = Vec::new();
+        for (k, row) in rows.enumerate() {
+            for j in 0..2 {
+                let t = (k % 7) as f64 * 0.0025 + j as f64 * 0.001;
+                let jitter = ((k * 5 + j) % 3) as f64 * 0.2 - 0.2;
+                pts.push([x0 + 100.0 * t + jitter, row as f64, 1000.0 * (t - 0.01)]);
+            }
+        }
+        let ev: Vec<usize> = (0..pts.len()).collect();
+        let f = fit_line(&pts, 10_000_000, 0, 20_000_000, 1000.0, &p).expect("line fit");
+        Candidate::from_fit(&pts, &ev, f)
+    }
+
+    #[test]
+    fn a_short_line_inside_a_longer_one_is_dropped_a_parallel_one_is_kept() {
+        let p = LineParams::for_sensor(640, 480);
+        let long = cand(100.0, 50..350);
+        let shadow = cand(101.0, 120..180);
+        let parallel = cand(112.0, 120..180);
+        let out = drop_shadows(vec![shadow, long, parallel], &p);
+        assert_eq!(out.len(), 2);
+        let xs: Vec<f64> = out.iter().map(|c| c.fit.start.midpoint()[0]).collect();
+        assert!(
+            (xs[0] - 100.0).abs() < 1.0 && (xs[1] - 112.0).abs() < 1.0,
+            "{xs:?}"
+        );
+        assert!(out[0].fit.start.length() > 250.0);
     }
 }
