@@ -83,15 +83,8 @@ pub fn detect_lines(
         .filter(|&i| counts.count(xs[i], ys[i]) <= hot)
         .collect();
     out.hot_pixel_events = xs.len() - keep.len();
-    let distinct = {
-        let mut px: Vec<u32> = keep
-            .iter()
-            .map(|&i| ys[i] as u32 * params.width + xs[i] as u32)
-            .collect();
-        px.sort_unstable();
-        px.dedup();
-        px.len()
-    };
+    // Distinct pixels of the kept events, from the counts (no sort).
+    let distinct = counts.pixels_with_counts_up_to(hot);
     if keep.len() < params.min_window_events {
         out.outcome = WindowOutcome::TooFewEvents {
             found: keep.len(),

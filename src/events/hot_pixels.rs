@@ -39,6 +39,14 @@ impl PixelCounts {
         ((factor * mean).ceil() as u32).max(min_events)
     }
 
+    /// Number of pixels that fired at least once and at most `max_events` times.
+    pub fn pixels_with_counts_up_to(&self, max_events: u32) -> usize {
+        self.counts
+            .iter()
+            .filter(|&&c| c > 0 && c <= max_events)
+            .count()
+    }
+
     /// Events at pixel `(x, y)`.
     pub fn count(&self, x: u16, y: u16) -> u32 {
         self.counts[y as usize * self.width as usize + x as usize]
@@ -66,5 +74,8 @@ mod tests {
         assert_eq!(c.active, 100);
         assert!(c.count(3, 4) > thr, "{} <= {thr}", c.count(3, 4));
         assert!(c.count(0, 0) <= thr);
+        // The flooding pixel is not counted among the kept ones.
+        assert_eq!(c.pixels_with_counts_up_to(thr), 99);
+        assert_eq!(c.pixels_with_counts_up_to(u32::MAX), 100);
     }
 }
