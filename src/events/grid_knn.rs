@@ -10,6 +10,14 @@
 //! The result is exact and deterministic: the `k` points with the smallest squared distance,
 //! ties broken by the smaller index, whatever the visiting order. The cell size grows for
 //! clouds spread over a huge area, so the grid never has more than `max(4n, 2²⁰)` cells.
+//!
+//! Event clouds get a faster path: when every `x` and `y` is an integer and the cell is 1 px,
+//! all points of a cell share their `(x, y)`, so the squared distance from a query to any of
+//! them is exactly `dx² + dy² + dz²` with `(dx, dy)` the cell offset. Cells are then visited in
+//! order of that exact `dx² + dy²` (not of a gap bound, which visits about twice as many cells)
+//! and a cell's points are read from its contiguous `z` list alone, never from the point array.
+//! The sums are the same `f32` operations in the same order as the general path, so both paths
+//! return bit-identical results.
 
 /// A cloud bucketed by `(x, y)` cell, each cell sorted by `z`.
 pub struct GridKnn {
@@ -23,6 +31,8 @@ pub struct GridKnn {
     items: Vec<u32>,
     /// `z` of `items`.
     zs: Vec<f32>,
+    /// Every `x`, `y` is an integer and the cell is 1: the exact-offset path applies.
+    integer_pixels: bool,
 }
 
 /// Largest cell offset visited, per axis, beyond which a cell is never searched (radius
@@ -49,6 +59,10 @@ impl GridKnn {
         let max_cells = (4 * n).max(1 << 20) as f64;
         let area = ((hi[0] - lo[0]) as f64 + 1.0) * ((hi[1] - lo[1]) as f64 + 1.0);
         let cell = (area / max_cells).sqrt().max(1.0) as f32;
+        let integer_pixels = cell == 1.0
+            && points
+                .iter()
+                .all(|p| p[0] == p[0].trunc() && p[1] == p[1].trunc());
         let cols = ((hi[0] - lo[0]) / cell) as usize + 1;
         let rows = ((hi[1] - lo[1]) / cell) as usize + 1;
         let mut g = GridKnn {
@@ -59,6 +73,7 @@ impl GridKnn {
             start: vec![0; cols * rows + 1],
             items: Vec::with_capacity(n),
             zs: Vec::with_capacity(n),
+            integer_pixels,
         };
         let cells: Vec<u32> = points.iter().map(|p| g.cell_of(p) as u32).collect();
         for &c in &cells {
@@ -100,13 +115,20 @@ impl GridKnn {
 
     /// Cell offsets `(dx, dy)` reachable within `radius`, with the smallest squared distance
     /// from any point of the centre cell to any point of that cell, sorted by it (then by
-    /// offset, for determinism).
+    /// offset, for determinism). On integer pixels (see the module docs) that distance is the
+    /// exact `dx² + dy²`.
     pub fn offsets(&self, radius: f64) -> Vec<(f32, i32, i32)> {
         let reach = ((radius / self.cell as f64).ceil() as i64 + 1).min(MAX_REACH);
         let mut v = Vec::new();
         for dy in -reach..=reach {
             for dx in -reach..=reach {
-                let gap = |d: i64| (d.abs() - 1).max(0) as f64 * self.cell as f64;
+                let gap = |d: i64| {
+                    if self.integer_pixels {
+                        d.abs() as f64
+                    } else {
+                        (d.abs() - 1).max(0) as f64 * self.cell as f64
+                    }
+                };
                 let lb = gap(dx).powi(2) + gap(dy).powi(2);
                 if lb <= radius * radius {
                     v.push((lb as f32, dx as i32, dy as i32));
@@ -132,6 +154,9 @@ impl GridKnn {
         out.clear();
         if k == 0 {
             return;
+        }
+        if self.integer_pixels {
+            return self.nearest_on_pixels(points[i], i, k, r2, offsets, out);
         }
         let q = points[i];
         let (cx, cy) = self.cell_xy(&q);
@@ -204,6 +229,123 @@ impl GridKnn {
     }
 }
 
+impl GridKnn {
+    /// The points of pixel `(x, y)` (indices and their `z`, sorted by `z`), empty outside the
+    /// cloud's bounding box; `None` unless every point is on an integer pixel and the cell is
+    /// 1 px (then a cell is exactly one pixel).
+    pub fn pixel(&self, x: i64, y: i64) -> Option<(&[u32], &[f32])> {
+        if !self.integer_pixels {
+            return None;
+        }
+        let (cx, cy) = (x - self.origin[0] as i64, y - self.origin[1] as i64);
+        if cx < 0 || cy < 0 || cx >= self.cols as i64 || cy >= self.rows as i64 {
+            return Some((&[], &[]));
+        }
+        let c = cy as usize * self.cols + cx as usize;
+        let r = self.start[c] as usize..self.start[c + 1] as usize;
+        Some((&self.items[r.clone()], &self.zs[r]))
+    }
+
+    /// [`GridKnn::nearest`] on integer pixels: `offsets` carry the exact `dx² + dy²` of every
+    /// point of their cell, so a point's squared distance is `lb + dz²`, the same `f32` sum
+    /// `(dx² + dy²) + dz²` as the general path computes from the coordinates.
+    #[inline]
+    fn nearest_on_pixels(
+        &self,
+        q: [f32; 3],
+        i: usize,
+        k: usize,
+        r2: f32,
+        offsets: &[(f32, i32, i32)],
+        out: &mut Vec<(f32, u32)>,
+    ) {
+        let (cx, cy) = self.cell_xy(&q);
+        let (cx, cy) = (cx as i64, cy as i64);
+        let (cols, rows) = (self.cols as i64, self.rows as i64);
+        // An offset in use has dx² + dy² = lb ≤ r2, so queries at least √r2 cells from the
+        // border need no bounds check per cell.
+        let reach = (r2.max(0.0).sqrt().ceil() as i64).min(MAX_REACH) + 1;
+        let interior = cx >= reach && cy >= reach && cx + reach < cols && cy + reach < rows;
+        let centre = cy * cols + cx;
+        let mut worst = r2;
+        let offer = |d2: f32, item: u32, out: &mut Vec<(f32, u32)>, worst: &mut f32| {
+            if out.len() == k {
+                if (d2, item) >= out[k - 1] {
+                    return;
+                }
+                out.pop();
+            }
+            let at = out.partition_point(|e| (e.0, e.1) < (d2, item));
+            out.insert(at, (d2, item));
+            if out.len() == k {
+                *worst = out[k - 1].0;
+            }
+        };
+        for &(lb, dx, dy) in offsets {
+            if lb > worst {
+                break;
+            }
+            let c = if interior {
+                (centre + dy as i64 * cols + dx as i64) as usize
+            } else {
+                let (x, y) = (cx + dx as i64, cy + dy as i64);
+                if x < 0 || y < 0 || x >= cols || y >= rows {
+                    continue;
+                }
+                (y * cols + x) as usize
+            };
+            let (a, b) = (self.start[c] as usize, self.start[c + 1] as usize);
+            if a == b {
+                continue;
+            }
+            if b == a + 1 {
+                // One event on this pixel (the common case): no search.
+                let dz = self.zs[a] - q[2];
+                let d2 = lb + dz * dz;
+                let item = self.items[a];
+                if d2 <= worst && item as usize != i {
+                    offer(d2, item, out, &mut worst);
+                }
+                continue;
+            }
+            let zs = &self.zs[a..b];
+            let pos = zs.partition_point(|&z| z < q[2]);
+            let (mut lo, mut hi) = (pos, pos);
+            loop {
+                let dz_lo = if lo > 0 {
+                    q[2] - zs[lo - 1]
+                } else {
+                    f32::INFINITY
+                };
+                let dz_hi = if hi < zs.len() {
+                    zs[hi] - q[2]
+                } else {
+                    f32::INFINITY
+                };
+                let (dz, j) = if dz_lo <= dz_hi {
+                    if lo == 0 {
+                        break;
+                    }
+                    lo -= 1;
+                    (dz_lo, lo)
+                } else {
+                    hi += 1;
+                    (dz_hi, hi - 1)
+                };
+                let d2 = lb + dz * dz;
+                if d2 > worst {
+                    break;
+                }
+                let item = self.items[a + j];
+                if item as usize == i {
+                    continue;
+                }
+                offer(d2, item, out, &mut worst);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -268,5 +410,10 @@ mod tests {
         g.nearest(&pts, 50_000, 4, 25.0, &offs, &mut out);
         assert_eq!(out, brute(&pts, 50_000, 4, 25.0));
         assert!(GridKnn::new(&[[f32::NAN, 0.0, 0.0]]).is_none());
+        let (items, zs) = g.pixel(3, 4).expect("integer pixels");
+        assert_eq!((items.len(), zs[0], items[0]), (100_000, 0.0, 0));
+        assert!(g.pixel(2, 4).expect("integer pixels").0.is_empty());
+        let reals = GridKnn::new(&[[0.5, 0.0, 0.0], [3.0, 1.0, 0.0]]).expect("finite cloud");
+        assert!(reals.pixel(0, 0).is_none());
     }
 }
