@@ -20,7 +20,7 @@ use crate::init::target_model::TargetModel;
 
 /// Association distance when a view is matched again near the pose its track predicts,
 /// pixels.
-pub const REMATCH_SEARCH_PX: f64 = 80.0;
+pub const REMATCH_SEARCH_PX: f64 = 120.0;
 
 /// Observation points taken from each matched line (binned along it).
 pub const POINTS_PER_LINE: usize = 24;
@@ -107,7 +107,12 @@ pub fn camera_views(
         .collect();
     let chunks = read_event_spans(stream.as_mut(), &spans)?;
     let k = pinhole_matrix(guess);
-    let opts = MatchOptions::default();
+    // a prior from another camera through the rig file's extrinsic guesses is off by the
+    // guesses' error (a degree is ~30 px): search as wide as around a track prediction
+    let opts = MatchOptions {
+        prior_search_px: REMATCH_SEARCH_PX,
+        ..MatchOptions::default()
+    };
     let out: Vec<CameraView> = chunks
         .par_iter()
         .zip(instants.par_iter())

@@ -560,6 +560,20 @@ fn keep_views_on_track(
         let was = v.matched.is_some();
         let fits = v.rematch_near(&prior, guess, model);
         let pose = camera_views::view_pose(v).filter(|p| fits && near_track(p));
+        if pose.is_none() {
+            progress.message(&format!(
+                "view {}: {} (track gap {dt_s:.2} s, step limit {:.2})",
+                v.view,
+                match camera_views::view_pose(v).filter(|_| fits) {
+                    Some(p) => format!(
+                        "the match near the track is {:.2} away",
+                        view_track::distance_up_to_symmetry(&prior, &p, &symmetries)
+                    ),
+                    None => "no match near the track".to_string(),
+                },
+                view_track::max_step(dt_s)
+            ));
+        }
         if let Some(p) = pose {
             rematched += 1;
             track.push((v.t_ns, p));
