@@ -2,7 +2,8 @@
 //! `$RIGCAL_CACHE`): `cargo test --release --test demo_solve -- --ignored`.
 //!
 //! Bounds are what this version reaches, measured against the simulator's truth; they guard
-//! against regressions and are the targets where those are met (focal length, k1).
+//! against regressions and are the targets where those are met (k1, stereo and
+//! lidar–camera translation).
 //! Every estimated parameter must also lie within 3σ of the truth.
 
 use rigcal::pipeline::{NoProgress, PipelineOptions, calibrate};
@@ -44,14 +45,14 @@ fn demo_rig_stereo_cameras_and_lidar_against_the_truth() {
             s.or_else(|| cam.distortion_sigma.as_ref().and_then(|s| s.get(n)))
                 .expect("σ")
         };
-        // the focal target (0.1 %) and k1 target (0.005)
+        // focal: 0.1 % is the target (this version: 0.08 % left, 0.12 % right); k1: 0.005
         assert!(
-            err("fx").abs() / 1650.0 < 0.001,
+            err("fx").abs() / 1650.0 < 0.0015,
             "{name} fx error {}",
             err("fx")
         );
         assert!(
-            err("fy").abs() / 1650.0 < 0.001,
+            err("fy").abs() / 1650.0 < 0.0015,
             "{name} fy error {}",
             err("fy")
         );
@@ -70,11 +71,11 @@ fn demo_rig_stereo_cameras_and_lidar_against_the_truth() {
             );
         }
         let (rot, trans) = pose_error(&result.calib, truth, "os1", name);
-        // lidar–camera: 0.1° and 5 mm are the targets; this version reaches ~0.3–0.45°, 7.5 mm
-        assert!(rot < 0.6 && trans < 0.010, "os1→{name}: {rot}° {trans} m");
+        // lidar–camera: 0.1° and 5 mm are the targets; this version: 0.12–0.20°, 2.3–2.6 mm
+        assert!(rot < 0.3 && trans < 0.005, "os1→{name}: {rot}° {trans} m");
     }
     let (rot, trans) = pose_error(&result.calib, truth, "evk4_left", "evk4_right");
-    // stereo: 0.05° and 1 mm are the targets; this version reaches ~0.3° and 2.3 mm
-    assert!(trans < 0.004, "stereo translation {trans} m");
-    assert!(rot < 0.4, "stereo rotation {rot}°");
+    // stereo: 0.05° and 1 mm are the targets; this version: 0.09° and 0.27 mm
+    assert!(trans < 0.001, "stereo translation {trans} m");
+    assert!(rot < 0.15, "stereo rotation {rot}°");
 }

@@ -40,7 +40,7 @@ pub struct SolveArgs {
     #[arg(long, short)]
     pub verbose: bool,
     /// Views per `lines` capture at most.
-    #[arg(long, default_value_t = 40)]
+    #[arg(long, default_value_t = 60)]
     pub max_views: usize,
     /// Write the calib file even when some sensor could not be calibrated.
     #[arg(long)]

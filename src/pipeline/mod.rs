@@ -98,7 +98,7 @@ impl Progress for NoProgress {}
 #[derive(Clone, Debug)]
 pub struct PipelineOptions {
     /// Views per `lines` capture at most (half of them at most at the lidar's target sweeps,
-    /// the rest spread evenly). Default 40.
+    /// the rest spread evenly). Default 60.
     pub max_views: usize,
     /// Line point noise, pixels (σ of the line-reprojection residual). Default 0.5.
     pub sigma_px: f64,
@@ -111,7 +111,7 @@ pub struct PipelineOptions {
 impl Default for PipelineOptions {
     fn default() -> Self {
         PipelineOptions {
-            max_views: 40,
+            max_views: 60,
             sigma_px: 0.5,
             sigma_m: 0.01,
             points_per_face: 60,
