@@ -57,11 +57,8 @@ fn demo_rig_stereo_cameras_and_lidar_against_the_truth() {
             err("fy")
         );
         assert!(err("k1").abs() < 0.005, "{name} k1 error {}", err("k1"));
-        // principal point: 0.5 px is the target; this version reaches ~1–9 px
-        assert!(
-            err("cx").abs() < 10.0 && err("cy").abs() < 10.0,
-            "{name} pp"
-        );
+        // principal point: 0.5 px is the target; this version reaches 0.2–5.3 px
+        assert!(err("cx").abs() < 7.0 && err("cy").abs() < 7.0, "{name} pp");
         for n in ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"] {
             assert!(
                 err(n).abs() < 3.0 * sigma(n),
