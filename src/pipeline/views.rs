@@ -3,11 +3,12 @@
 //!
 //! A view is one instant, shared by all sensors, so a stereo pair (and a lidar) observe the
 //! same target pose and the graph links them through it. In a `lines` capture that a lidar
-//! also uses for `planes`, the instants are the lidar's target sweeps (the cameras' lines are
-//! sampled then); otherwise they are spread evenly over the capture. Either way at most
-//! `max_views` per capture, spread over the capture so that the target is seen from as many
-//! rig poses as the capture holds, and never closer than one event window (windows must not
-//! overlap: each event belongs to one view).
+//! also uses for `planes`, up to half of the instants are the lidar's target sweeps (the
+//! cameras' lines are sampled then) and the rest are spread evenly over the capture (the
+//! lidar sees the target in bursts; the cameras need the whole sweep); otherwise all are
+//! spread evenly. Either way at most `max_views` per capture, and never closer than one event
+//! window (windows must not overlap: each event belongs to one view). The choice is made in
+//! `pipeline::calibrate` with [`pick_instants`].
 
 use serde::Serialize;
 
