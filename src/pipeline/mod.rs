@@ -22,6 +22,7 @@ pub mod camera_views;
 pub mod cluster_covariance;
 pub mod inputs;
 pub mod lidar_views;
+pub mod line_bias;
 pub mod output;
 pub mod report_data;
 pub mod rig_graph;
@@ -370,6 +371,7 @@ pub fn calibrate(
         sigma_px: options.sigma_px,
         sigma_m: options.sigma_m,
         loss: (rig.solve.loss_kind(), rig.solve.loss_scale()),
+        model_lines: model.lines.clone(),
         ..RigGraph::default()
     };
     let mut camera_index = BTreeMap::new();
@@ -428,6 +430,7 @@ pub fn calibrate(
                 view: *view,
                 model: model.lines[jj],
                 points: pts.clone(),
+                sigma_px: None,
             });
         }
     }
@@ -441,7 +444,7 @@ pub fn calibrate(
     );
     let solver = solver_options(rig);
     let solution = graph.solve(&solver)?;
-    graph.update_from(&solution.problem);
+    graph.adopt(&solution);
     progress.finish(&format!(
         "joint solve: {} line and {} plane residual blocks, {} → {} cost, {}",
         graph.lines.len(),
@@ -450,6 +453,15 @@ pub fn calibrate(
         output::fmt_sig(solution.summary.final_cost),
         solution.summary.termination
     ));
+
+    // simulated rigs: do the detected lines sit off the true edges (a scale bias)?
+    if let Some(truth) = &sim_truth {
+        let at: BTreeMap<u32, i64> = instants.iter().map(|v| (v.view, v.t_ns)).collect();
+        let (skip, _) = graph.rejected_masks(&solution);
+        for b in line_bias::line_bias(truth, &graph, &skip, &at, &symmetries) {
+            progress.message(&b.describe());
+        }
+    }
 
     // 7. output
     let truth = match &inputs.truth_calib {
@@ -782,6 +794,7 @@ fn camera_stage(
         sigma_px: options.sigma_px,
         sigma_m: options.sigma_m,
         loss: (loaded.rig.solve.loss_kind(), loaded.rig.solve.loss_scale()),
+        model_lines: model.lines.clone(),
         ..RigGraph::default()
     };
     for v in &matched {
@@ -794,6 +807,7 @@ fn camera_stage(
                 view: v.view,
                 model: model.lines[*j],
                 points: pts.clone(),
+                sigma_px: None,
             });
         }
     }
@@ -801,7 +815,7 @@ fn camera_stage(
     let mut sol = graph
         .solve(&solver_options(&loaded.rig))
         .map_err(|e| e.to_string())?;
-    graph.update_from(&sol.problem);
+    graph.adopt(&sol);
     // a view matched with a wrong pose shows as a view whose lines all fit badly: drop views
     // whose RMS is beyond max(3 × the median view RMS, 1 px) and solve again
     let bad_views = bad_views(&graph, &sol);
@@ -813,7 +827,7 @@ fn camera_stage(
         sol = graph
             .solve(&solver_options(&loaded.rig))
             .map_err(|e| e.to_string())?;
-        graph.update_from(&sol.problem);
+        graph.adopt(&sol);
     }
     let kept: Vec<f64> = sol
         .line_rms_px

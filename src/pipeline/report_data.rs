@@ -381,6 +381,7 @@ mod tests {
             points: (0..5)
                 .map(|k| Vector2::new(64.5 + 7.5 * k as f64, 59.5 + 50.0 * y))
                 .collect(),
+            sigma_px: None,
         };
         g.lines = vec![line(0.0), line(0.3)];
         g.planes = (0..3)

@@ -60,6 +60,9 @@ pub struct LineObs {
     pub model: [Vector3<f64>; 2],
     /// Observed (distorted) pixels at the view instant.
     pub points: Vec<Vector2<f64>>,
+    /// This line's point noise, px, when estimated from its own fit (see
+    /// [`RigGraph::solve`]); `None`: the graph's `sigma_px`.
+    pub sigma_px: Option<f64>,
 }
 
 /// A lidar point on a target face.
@@ -96,7 +99,16 @@ pub struct RigGraph {
     pub sigma_m: f64,
     /// Robust loss kind and scale (in σ).
     pub loss: (crate::config::LossKind, f64),
+    /// Every model line of the target (target frame): a line observation whose model line
+    /// has another model line within [`AMBIGUOUS_PX`] of it in the image is left out (see
+    /// [`RigGraph::ambiguous_lines`]). Empty: no such test.
+    pub model_lines: Vec<[Vector3<f64>; 2]>,
 }
+
+/// Two model lines whose images are parallel within 2° and this close (pixels) over their
+/// common extent cannot be told apart by a detection: the events of both merge into one line
+/// or the detection may belong to either.
+pub const AMBIGUOUS_PX: f64 = 8.0;
 
 impl Default for RigGraph {
     fn default() -> Self {
@@ -109,6 +121,7 @@ impl Default for RigGraph {
             sigma_px: 0.5,
             sigma_m: 0.01,
             loss: (crate::config::LossKind::Huber, 1.0),
+            model_lines: Vec::new(),
         }
     }
 }
@@ -127,6 +140,8 @@ pub struct GraphSolution {
     pub line_rms_px: Vec<f64>,
     /// Per plane observation: |residual|, m.
     pub plane_abs_m: Vec<f64>,
+    /// Per line observation: the point noise it was weighted with, px.
+    pub line_sigma_px: Vec<f64>,
 }
 
 /// A built problem with, per line and plane observation, its residual block (if added).
@@ -276,8 +291,12 @@ impl RigGraph {
             if f.evaluate(p.values(), &mut r, None).is_err() || r.iter().any(|x| !x.is_finite()) {
                 continue;
             }
+            let noise = match o.sigma_px {
+                Some(s) => NoiseModel::isotropic(s).map_err(|e| err(&e))?,
+                None => px.clone(),
+            };
             line_block[i] = Some(
-                p.add_factor(Box::new(f), px.clone(), loss)
+                p.add_factor(Box::new(f), noise, loss)
                     .map_err(|e| err(&e))?,
             );
         }
@@ -303,7 +322,20 @@ impl RigGraph {
     }
 
     /// Solves robustly, rejects outliers (residual RMS beyond `max(3 · 1.4826 · MAD, 2σ)` of
-    /// the kind's median), and solves again from the first solution when any were rejected.
+    /// the kind's median) and lines whose model line is ambiguous in the image
+    /// ([`RigGraph::ambiguous_lines`]), then weights each line by its own fit and solves again.
+    ///
+    /// Why per-line weights: a detected line's points share its error, and some lines are far
+    /// worse than the rest (a fragment bent at a corner, the events of two edges mixed; on the
+    /// demo the median line RMS is ≈ 0.05 px and the worst kept ones ≈ 1 px): one σ for all
+    /// lets them pull as much as the good ones. Each line gets `σᵢ = max(σ₀, RMSᵢ)` with `σ₀`
+    /// the RMS over all kept lines. Not `RMSᵢ` alone: a line's scatter about its fit is not
+    /// its error (its offset and angle, common to all its points, are), so a tight line earns
+    /// no more weight than the typical one — weighting by the scatter alone (σ₀ = the median,
+    /// tried) made the estimate more confident than the data allow (cost at the simulator's
+    /// truth 23 above the optimum with 28 parameters, f 3.7σ off). The covariance of the
+    /// result is the cluster-robust sandwich (`pipeline::cluster_covariance`), valid for any
+    /// weights.
     pub fn solve(&self, options: &SolverOptions) -> Result<GraphSolution, PipelineError> {
         let first = self.solve_kept(
             &vec![false; self.lines.len()],
@@ -313,14 +345,88 @@ impl RigGraph {
         let as_option = |v: &[f64]| -> Vec<Option<f64>> {
             v.iter().map(|x| x.is_finite().then_some(*x)).collect()
         };
-        let bad_l = outliers(&as_option(&first.line_rms_px), self.sigma_px);
+        let mut bad_l = outliers(&as_option(&first.line_rms_px), self.sigma_px);
         let bad_p = outliers(&as_option(&first.plane_abs_m), self.sigma_m);
-        if !bad_l.iter().chain(&bad_p).any(|&b| b) {
-            return Ok(first);
-        }
         let mut next = self.clone();
         next.update_from(&first.problem);
+        for (b, a) in bad_l.iter_mut().zip(next.ambiguous_lines()) {
+            *b |= a;
+        }
+        let kept_rms: Vec<f64> = first
+            .line_rms_px
+            .iter()
+            .zip(&bad_l)
+            .filter(|(r, b)| r.is_finite() && !**b)
+            .map(|(r, _)| *r)
+            .collect();
+        let rms_all =
+            (kept_rms.iter().map(|r| r * r).sum::<f64>() / kept_rms.len().max(1) as f64).sqrt();
+        let Some(floor) = (!kept_rms.is_empty() && rms_all > 0.0).then_some(rms_all) else {
+            return if bad_l.iter().chain(&bad_p).any(|&b| b) {
+                next.solve_kept(&bad_l, &bad_p, options)
+            } else {
+                Ok(first)
+            };
+        };
+        for (o, r) in next.lines.iter_mut().zip(&first.line_rms_px) {
+            o.sigma_px = Some(if r.is_finite() { r.max(floor) } else { floor });
+        }
         next.solve_kept(&bad_l, &bad_p, options)
+    }
+
+    /// Per line observation: whether another model line's image lies within
+    /// [`AMBIGUOUS_PX`] of its model line's image at the current values (nearly parallel,
+    /// overlapping). On a box seen with a face edge-on — its top face at the cameras'
+    /// height — the face's near and far edges project a few pixels apart: the detection is
+    /// the events of both, or of the visible one matched to the hidden one, and either way
+    /// it pulls the estimate by pixels (measured on the demo: such lines sit 2–3.6 px off
+    /// the true edges while the median line is within 0.02 px).
+    pub fn ambiguous_lines(&self) -> Vec<bool> {
+        use crate::geometry::camera::CameraModel;
+        let mut out = vec![false; self.lines.len()];
+        if self.model_lines.len() < 2 {
+            return out;
+        }
+        for (i, o) in self.lines.iter().enumerate() {
+            let c = &self.cameras[o.camera];
+            let (Ok(cam), Some(t_rig_target)) = (
+                c.kind.build(c.params.as_slice()),
+                self.target_poses.get(&o.view),
+            ) else {
+                continue;
+            };
+            let t_cam_target = c
+                .t_rig_cam
+                .unwrap_or(SE3::IDENTITY)
+                .inverse()
+                .compose(t_rig_target);
+            let k = cam.pinhole();
+            let pix = |p: &Vector3<f64>| -> Option<Vector2<f64>> {
+                let q = t_cam_target.act(p);
+                (q.z > 1e-6).then(|| k.to_pixel(&Vector2::new(q.x / q.z, q.y / q.z)))
+            };
+            let (Some(a), Some(b)) = (pix(&o.model[0]), pix(&o.model[1])) else {
+                continue;
+            };
+            out[i] = self.model_lines.iter().any(|m| {
+                if *m == o.model || [m[1], m[0]] == o.model {
+                    return false;
+                }
+                match (pix(&m[0]), pix(&m[1])) {
+                    (Some(p), Some(q)) => images_coincide(&a, &b, &p, &q, AMBIGUOUS_PX),
+                    _ => false,
+                }
+            });
+        }
+        out
+    }
+
+    /// Takes `solution`'s values and its lines' weights into this graph.
+    pub fn adopt(&mut self, solution: &GraphSolution) {
+        self.update_from(&solution.problem);
+        for (o, s) in self.lines.iter_mut().zip(&solution.line_sigma_px) {
+            o.sigma_px = Some(*s);
+        }
     }
 
     /// One robust solve of the observations not in `skip_lines` / `skip_planes` (which are
@@ -342,6 +448,11 @@ impl RigGraph {
             rejected_planes: indices(skip_planes),
             line_rms_px: lr.into_iter().map(|r| r.unwrap_or(f64::NAN)).collect(),
             plane_abs_m: pr.into_iter().map(|r| r.unwrap_or(f64::NAN)).collect(),
+            line_sigma_px: self
+                .lines
+                .iter()
+                .map(|o| o.sigma_px.unwrap_or(self.sigma_px))
+                .collect(),
         })
     }
 
@@ -430,6 +541,39 @@ fn residuals(
     )
 }
 
+/// Whether image segments `ab` and `pq` are parallel within 2°, overlap along `ab`, and `pq`
+/// lies within `tol` pixels of the line through `ab` over their common extent.
+fn images_coincide(
+    a: &Vector2<f64>,
+    b: &Vector2<f64>,
+    p: &Vector2<f64>,
+    q: &Vector2<f64>,
+    tol: f64,
+) -> bool {
+    let (d, e) = (b - a, q - p);
+    let (ld, le) = (d.norm(), e.norm());
+    if ld < 1e-9 || le < 1e-9 {
+        return false;
+    }
+    let u = d / ld;
+    if (u.x * e.y - u.y * e.x).abs() / le > 2.0_f64.to_radians().sin() {
+        return false;
+    }
+    // the common extent of both along `ab`
+    let (sp, sq) = (u.dot(&(p - a)), u.dot(&(q - a)));
+    let (lo, hi) = (sp.min(sq).max(0.0), sp.max(sq).min(ld));
+    if hi <= lo {
+        return false;
+    }
+    // distance of `pq` to the line `ab` at both ends of the common extent
+    let at = |s: f64| {
+        let w = (s - sp) / (sq - sp);
+        let x = p + w * (q - p);
+        (u.x * (x - a).y - u.y * (x - a).x).abs()
+    };
+    at(lo) < tol && at(hi) < tol
+}
+
 /// Flags values beyond `median + max(3 · 1.4826 · MAD, 2 σ)`; `None`s are never flagged.
 fn outliers(values: &[Option<f64>], sigma: f64) -> Vec<bool> {
     let mut v: Vec<f64> = values
@@ -456,6 +600,39 @@ fn outliers(values: &[Option<f64>], sigma: f64) -> Vec<bool> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn coinciding_images_are_close_parallel_and_overlapping() {
+        let v = |x: f64, y: f64| Vector2::new(x, y);
+        let (a, b) = (v(0.0, 0.0), v(100.0, 0.0));
+        // 3 px away, parallel, overlapping: ambiguous
+        assert!(images_coincide(&a, &b, &v(20.0, 3.0), &v(150.0, 3.0), 8.0));
+        // 12 px away: not
+        assert!(!images_coincide(
+            &a,
+            &b,
+            &v(20.0, 12.0),
+            &v(150.0, 12.0),
+            8.0
+        ));
+        // close but beyond the segment's end: not
+        assert!(!images_coincide(
+            &a,
+            &b,
+            &v(110.0, 1.0),
+            &v(200.0, 1.0),
+            8.0
+        ));
+        // crossing at 10°: not
+        let t = 10.0_f64.to_radians();
+        assert!(!images_coincide(
+            &a,
+            &b,
+            &v(50.0, 0.0),
+            &v(50.0 + 50.0 * t.cos(), 50.0 * t.sin()),
+            8.0
+        ));
+    }
 
     #[test]
     fn outliers_are_flagged_beyond_the_robust_spread_only() {
