@@ -45,6 +45,11 @@ pub struct SolveOptions {
     pub max_iterations: Option<Spanned<u32>>,
     /// Wall-clock limit of the solve, seconds (> 0). Default: none.
     pub time_limit_s: Option<Spanned<f64>>,
+    /// Use the captures with `use = ["mutual_information"]`: an MI refinement of each
+    /// camera–lidar pose after the SDP, and MI terms in the joint solve. Default `false`
+    /// (opt-in: on the simulated demo rig MI made the lidar–camera extrinsic less accurate
+    /// than lines and planes alone).
+    pub mutual_information: Option<Spanned<bool>>,
 }
 
 impl SolveOptions {
@@ -74,6 +79,10 @@ impl SolveOptions {
     /// `max_iterations`, default 50.
     pub fn max_iterations(&self) -> u32 {
         self.max_iterations.as_ref().map_or(50, |v| **v)
+    }
+    /// `mutual_information`, default `false`.
+    pub fn mutual_information(&self) -> bool {
+        self.mutual_information.as_ref().is_some_and(|v| **v)
     }
     /// `time_limit_s`, default none.
     pub fn time_limit_s(&self) -> Option<f64> {

@@ -10,8 +10,11 @@
 //!    target model → a bundle adjustment of that camera alone (`camera_views`, `rig_graph`);
 //! 5. **rig**: camera-to-camera poses from the views seen together (consensus over the
 //!    target's symmetries), lidar-to-camera by the certified SDP (`rig_init`);
+//!
+//!    then, when `[solve] mutual_information = true`, each camera × lidar's `T_cam_lidar`
+//!    refined by maximising MI of lidar intensity and the event-count map (`mi_views`);
 //! 6. **joint**: one robust Levenberg–Marquardt over every intrinsic, extrinsic and target
-//!    pose, outlier rejection, covariance and observability;
+//!    pose (and the MI terms, `mi_cost`), outlier rejection, covariance and observability;
 //! 7. **output**: the calibrated rig file with σ, residual statistics and provenance.
 //!
 //! What cannot be estimated is collected in [`Calibration::incomplete`] with the reason; the
@@ -22,10 +25,13 @@ pub mod camera_views;
 pub mod cluster_covariance;
 pub mod inputs;
 pub mod lidar_views;
+pub mod mi_cost;
+pub mod mi_views;
 pub mod output;
 pub mod report_data;
 pub mod rig_graph;
 pub mod rig_init;
+pub mod sequential;
 pub mod symmetry;
 pub mod truth_check;
 pub mod view_track;
@@ -106,6 +112,40 @@ pub struct PipelineOptions {
     pub sigma_m: f64,
     /// Lidar points per target face and view used in the joint solve. Default 60.
     pub points_per_face: usize,
+    /// Use the `mutual_information` captures (refinement after the SDP, terms in the joint
+    /// solve) even when the rig's `[solve] mutual_information` is not set. Default `false`.
+    pub mutual_information: bool,
+    /// Options of the mutual-information stage.
+    pub mi: mi_views::MiOptions,
+    /// Also run the pairwise sequence for comparison ([`StageOutputs::sequential`]).
+    /// Default [`SolveMode::Joint`].
+    pub mode: SolveMode,
+}
+
+/// What [`calibrate_stages`] solves.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SolveMode {
+    /// The joint solve only.
+    #[default]
+    Joint,
+    /// The joint solve, and the pairwise sequence ([`sequential`]) from the same
+    /// initialisation, for comparison.
+    JointAndSequential,
+}
+
+/// The outputs of the stages, for comparisons (`examples/joint_vs_sequential.rs`).
+#[derive(Clone, Debug)]
+pub struct StageOutputs {
+    /// Every camera's own bundle adjustment.
+    pub cameras: Vec<CameraStage>,
+    /// `T_ref_sensor` after the camera consensus and the lidar SDP (before MI).
+    pub t_ref_init: BTreeMap<String, SE3>,
+    /// What the MI refinement did.
+    pub mi_steps: Vec<mi_views::MiStep>,
+    /// The joint graph at its solution.
+    pub joint: RigGraph,
+    /// The pairwise sequence, with [`SolveMode::JointAndSequential`].
+    pub sequential: Option<sequential::Sequential>,
 }
 
 impl Default for PipelineOptions {
@@ -115,6 +155,9 @@ impl Default for PipelineOptions {
             sigma_px: 0.5,
             sigma_m: 0.01,
             points_per_face: 60,
+            mutual_information: false,
+            mi: mi_views::MiOptions::default(),
+            mode: SolveMode::Joint,
         }
     }
 }
@@ -182,6 +225,15 @@ pub fn calibrate(
     options: &PipelineOptions,
     progress: &dyn Progress,
 ) -> Result<Calibration, PipelineError> {
+    calibrate_stages(loaded, options, progress).map(|(c, _)| c)
+}
+
+/// [`calibrate`], also returning the outputs of its stages.
+pub fn calibrate_stages(
+    loaded: &LoadedRig,
+    options: &PipelineOptions,
+    progress: &dyn Progress,
+) -> Result<(Calibration, StageOutputs), PipelineError> {
     let plan = Plan::load(loaded)?;
     let rig = &loaded.rig;
     let mut incomplete = plan.problems.clone();
@@ -349,7 +401,7 @@ pub fn calibrate(
 
     // 5. rig: cameras relative to one anchor camera, lidars by the SDP
     progress.stage("rig", None);
-    let rig_init = rig_init::initialise_rig(
+    let mut rig_init = rig_init::initialise_rig(
         &plan,
         &stages,
         &symmetries,
@@ -363,6 +415,63 @@ pub fn calibrate(
         progress.message(d);
     }
     progress.finish(&rig_init.summary);
+    let t_ref_init = rig_init.t_ref_sensor.clone();
+
+    // 5b. mutual information
+    let mut mi_data = Vec::new();
+    let mut mi_steps = Vec::new();
+    if options.mutual_information || rig.solve.mutual_information() {
+        let cams: BTreeMap<String, crate::geometry::camera::Camera> = stages
+            .iter()
+            .filter_map(|s| Some((s.name.clone(), s.kind.build(s.params.as_slice()).ok()?)))
+            .collect();
+        match mi_views::mi_views(
+            &plan,
+            rig,
+            &inputs,
+            &cams,
+            &rig_init.t_ref_sensor,
+            &options.mi,
+            &mut incomplete,
+        ) {
+            Ok(v) => mi_data = v,
+            Err(e) => incomplete.push(format!("mutual information: {e}")),
+        }
+        if !mi_data.is_empty() {
+            progress.stage("mutual information", Some(mi_data.len() as u64));
+            for v in &mi_data {
+                progress.message(&format!(
+                    "mutual information {}–{} (`{}`): {} events, {} scans, {} points ({} per \
+                     sweep in view, the term's weight)",
+                    v.camera,
+                    v.lidar,
+                    v.capture,
+                    v.events,
+                    v.scans,
+                    v.objective
+                        .scenes
+                        .iter()
+                        .map(|s| s.points.len())
+                        .sum::<usize>(),
+                    v.points_per_sweep
+                ));
+            }
+            mi_steps = mi_views::refine_views(
+                &mi_data,
+                &mut rig_init.t_ref_sensor,
+                &plan.reference,
+                &options.mi,
+            );
+            for s in &mi_steps {
+                progress.message(&s.describe());
+            }
+            progress.finish(&format!(
+                "mutual information: {} of {} camera–lidar pairs refined",
+                mi_steps.iter().filter(|s| s.kept.is_ok()).count(),
+                mi_steps.len()
+            ));
+        }
+    }
 
     // 6. joint
     progress.stage("joint solve", None);
@@ -439,13 +548,23 @@ pub fn calibrate(
         lidar_shape(&shape).as_ref(),
         options.points_per_face,
     );
+    graph.mi = mi_data
+        .iter()
+        .map(|v| rig_graph::MiTerm {
+            camera: v.camera.clone(),
+            lidar: v.lidar.clone(),
+            objective: v.blurred(options.mi.blur_px),
+            weight: v.weight(),
+        })
+        .collect();
     let solver = solver_options(rig);
     let solution = graph.solve(&solver)?;
     graph.update_from(&solution.problem);
     progress.finish(&format!(
-        "joint solve: {} line and {} plane residual blocks, {} → {} cost, {}",
+        "joint solve: {} line and {} plane residual blocks, {} MI terms, {} → {} cost, {}",
         graph.lines.len(),
         graph.planes.len(),
+        graph.mi.len(),
         output::fmt_sig(solution.summary.initial_cost),
         output::fmt_sig(solution.summary.final_cost),
         solution.summary.termination
@@ -485,7 +604,41 @@ pub fn calibrate(
     if let Some(c) = check {
         out.report.push_str(&format!("\n{}\n", c.describe()));
     }
-    Ok(out)
+    let mi_lines = mi_views::joint_summary(&graph, &mi_steps, &t_ref_init);
+    if !mi_lines.is_empty() {
+        for l in &mi_lines {
+            progress.message(l);
+        }
+        out.report.push_str(&format!(
+            "\nmutual information:\n  {}\n",
+            mi_lines.join("\n  ")
+        ));
+    }
+    let sequential = match options.mode {
+        SolveMode::Joint => None,
+        SolveMode::JointAndSequential => Some(sequential::pairwise(
+            &sequential::SequentialInputs {
+                plan: &plan,
+                stages: &stages,
+                t_ref_init: &t_ref_init,
+                model: &model,
+                lidar_views: &lidar_views,
+                view_lidar: &view_lidar,
+                shape: lidar_shape(&shape).as_ref(),
+                options,
+                rig,
+            },
+            progress,
+        )?),
+    };
+    let outputs = StageOutputs {
+        cameras: stages,
+        t_ref_init,
+        mi_steps,
+        joint: graph,
+        sequential,
+    };
+    Ok((out, outputs))
 }
 
 /// `T_cam_target` per view of `first`'s views moved into camera `cam` by the extrinsic

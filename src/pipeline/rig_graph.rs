@@ -17,6 +17,7 @@ use crate::geometry::SE3;
 use crate::geometry::camera::CameraModelKind;
 use crate::graph::factors::lidar_target_chain::LidarToTarget;
 use crate::graph::factors::line_reprojection::LineReprojectionFactor;
+use crate::graph::factors::mutual_information::MutualInformation;
 use crate::graph::factors::point_to_plane::PointToPlaneFactor;
 use crate::graph::{Factor, Key, Loss, NoiseModel, Problem};
 use crate::solve::{SolverOptions, Summary};
@@ -77,6 +78,20 @@ pub struct PlaneObs {
     pub d: f64,
 }
 
+/// A mutual-information term `−weight · MI` between a camera and a lidar of the graph
+/// ([`super::mi_views`], [`super::mi_cost`]).
+#[derive(Clone, Debug)]
+pub struct MiTerm {
+    /// Camera name.
+    pub camera: String,
+    /// Lidar name.
+    pub lidar: String,
+    /// The objective over `T_cam_lidar`.
+    pub objective: MutualInformation,
+    /// Its weight (see [`super::mi_views`]).
+    pub weight: f64,
+}
+
 /// Everything a solve needs.
 #[derive(Clone, Debug)]
 pub struct RigGraph {
@@ -96,6 +111,8 @@ pub struct RigGraph {
     pub sigma_m: f64,
     /// Robust loss kind and scale (in σ).
     pub loss: (crate::config::LossKind, f64),
+    /// Mutual-information terms (none by default).
+    pub mi: Vec<MiTerm>,
 }
 
 impl Default for RigGraph {
@@ -109,6 +126,7 @@ impl Default for RigGraph {
             sigma_px: 0.5,
             sigma_m: 0.01,
             loss: (crate::config::LossKind::Huber, 1.0),
+            mi: Vec::new(),
         }
     }
 }
@@ -298,6 +316,25 @@ impl RigGraph {
                 p.add_factor(Box::new(f), m.clone(), loss)
                     .map_err(|e| err(&e))?,
             );
+        }
+        for t in &self.mi {
+            let cam = self.cameras.iter().find(|c| c.name == t.camera);
+            let lidar = self.lidars.iter().find(|l| l.name == t.lidar);
+            let (Some(c), Some(l)) = (cam, lidar) else {
+                continue;
+            };
+            let ck = c.t_rig_cam.is_some().then(|| Key::extrinsic(&c.name));
+            let lk = l.t_rig_lidar.is_some().then(|| Key::extrinsic(&l.name));
+            if ck.is_none() && lk.is_none() {
+                continue;
+            }
+            p.add_cost_term(Box::new(super::mi_cost::RigMutualInformationCost::new(
+                ck,
+                lk,
+                t.objective.clone(),
+                t.weight,
+            )))
+            .map_err(|e| err(&e))?;
         }
         Ok((p, line_block, plane_block))
     }

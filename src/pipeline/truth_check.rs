@@ -30,18 +30,24 @@ pub struct TruthCheck {
 impl TruthCheck {
     /// One line for the summary.
     pub fn describe(&self) -> String {
-        let ratio = self.cost_at_truth / self.cost_at_estimate.max(f64::MIN_POSITIVE);
-        let verdict = if ratio < 0.99 {
+        // relative change of the cost from the estimate to the truth (the costs can be
+        // negative with mutual-information terms, so not their ratio)
+        let rel = (self.cost_at_truth - self.cost_at_estimate)
+            / self.cost_at_estimate.abs().max(f64::MIN_POSITIVE);
+        let verdict = if rel < -0.01 {
             "the solver stopped short of the optimum"
-        } else if ratio > 1.2 {
+        } else if rel > 0.2 {
             "the measurements pull the optimum away from the truth (a bias, not noise)"
         } else {
             "the estimate's error is what the measurement noise allows"
         };
         format!(
             "truth check: cost {:.6e} at the estimate, {:.6e} at the truth with target poses \
-             refit (×{ratio:.3}, line RMS {:.3} px at the truth): {verdict}",
-            self.cost_at_estimate, self.cost_at_truth, self.line_rms_at_truth_px
+             refit ({:+.1} %, line RMS {:.3} px at the truth): {verdict}",
+            self.cost_at_estimate,
+            self.cost_at_truth,
+            rel * 100.0,
+            self.line_rms_at_truth_px
         )
     }
 }

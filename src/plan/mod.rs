@@ -410,9 +410,15 @@ impl Plan {
                     sensors: std::iter::once(l.name.clone())
                         .chain(l.cameras.iter().cloned())
                         .collect(),
-                    what: "maximise mutual information of lidar intensity and the event-count map \
-                           of the static capture"
-                        .into(),
+                    what: if rig.solve.mutual_information() {
+                        "maximise mutual information of lidar intensity and the event-count map \
+                         of the static capture; MI terms in the joint solve"
+                            .into()
+                    } else {
+                        "off (opt-in: `[solve] mutual_information = true` uses the \
+                         mutual-information captures)"
+                            .into()
+                    },
                 });
             }
         }
