@@ -17,6 +17,7 @@ use crate::geometry::SE3;
 use crate::geometry::camera::CameraModelKind;
 use crate::graph::factors::lidar_target_chain::LidarToTarget;
 use crate::graph::factors::line_reprojection::LineReprojectionFactor;
+use crate::graph::factors::mutual_information::MutualInformation;
 use crate::graph::factors::point_to_plane::PointToPlaneFactor;
 use crate::graph::{Factor, Key, Loss, NoiseModel, Problem};
 use crate::solve::{SolverOptions, Summary};
@@ -80,6 +81,20 @@ pub struct PlaneObs {
     pub d: f64,
 }
 
+/// A mutual-information term `−weight · MI` between a camera and a lidar of the graph
+/// ([`super::mi_views`], [`super::mi_cost`]).
+#[derive(Clone, Debug)]
+pub struct MiTerm {
+    /// Camera name.
+    pub camera: String,
+    /// Lidar name.
+    pub lidar: String,
+    /// The objective over `T_cam_lidar`.
+    pub objective: MutualInformation,
+    /// Its weight (see [`super::mi_views`]).
+    pub weight: f64,
+}
+
 /// Everything a solve needs.
 #[derive(Clone, Debug)]
 pub struct RigGraph {
@@ -103,6 +118,8 @@ pub struct RigGraph {
     /// has another model line within [`AMBIGUOUS_PX`] of it in the image is left out (see
     /// [`RigGraph::ambiguous_lines`]). Empty: no such test.
     pub model_lines: Vec<[Vector3<f64>; 2]>,
+    /// Mutual-information terms (none by default).
+    pub mi: Vec<MiTerm>,
 }
 
 /// Two model lines whose images are parallel within 2° and this close (pixels) over their
@@ -122,6 +139,7 @@ impl Default for RigGraph {
             sigma_m: 0.01,
             loss: (crate::config::LossKind::Huber, 1.0),
             model_lines: Vec::new(),
+            mi: Vec::new(),
         }
     }
 }
@@ -317,6 +335,25 @@ impl RigGraph {
                 p.add_factor(Box::new(f), m.clone(), loss)
                     .map_err(|e| err(&e))?,
             );
+        }
+        for t in &self.mi {
+            let cam = self.cameras.iter().find(|c| c.name == t.camera);
+            let lidar = self.lidars.iter().find(|l| l.name == t.lidar);
+            let (Some(c), Some(l)) = (cam, lidar) else {
+                continue;
+            };
+            let ck = c.t_rig_cam.is_some().then(|| Key::extrinsic(&c.name));
+            let lk = l.t_rig_lidar.is_some().then(|| Key::extrinsic(&l.name));
+            if ck.is_none() && lk.is_none() {
+                continue;
+            }
+            p.add_cost_term(Box::new(super::mi_cost::RigMutualInformationCost::new(
+                ck,
+                lk,
+                t.objective.clone(),
+                t.weight,
+            )))
+            .map_err(|e| err(&e))?;
         }
         Ok((p, line_block, plane_block))
     }
