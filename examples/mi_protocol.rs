@@ -11,7 +11,7 @@
 
 use rigcal::geometry::SE3;
 use rigcal::graph::factors::mutual_information::MutualInformation;
-use rigcal::init::mi_refine::{MiRefineOptions, refine_mi};
+use rigcal::init::mi_refine::{MiRefineOptions, MiSearch, refine_mi, search_and_refine_mi};
 use rigcal::rng::SplitMix64;
 use rigcal::testing::mi_static_scenes::{StaticCaptureOptions, static_captures};
 
@@ -64,7 +64,16 @@ fn main() {
     );
     let truth = captures.t_cam_lidar;
     let objective = match MutualInformation::new(captures.camera, captures.scenes) {
-        Ok(o) => o,
+        // A point that leaves its map counts as "no events" (0), so every pose is scored on
+        // the same points (MI_OUTSIDE=none leaves such points out instead).
+        Ok(o) => MutualInformation {
+            outside_value: match std::env::var("MI_OUTSIDE").as_deref() {
+                Ok("none") => None,
+                Ok(v) => v.parse().ok().or(Some(0.0)),
+                Err(_) => Some(0.0),
+            },
+            ..o
+        },
         Err(e) => {
             eprintln!("{e}");
             std::process::exit(1);
@@ -72,7 +81,15 @@ fn main() {
     };
     // The landscape around the truth: MI along each tangent axis, unblurred (steps of 1 cm
     // and 0.4°) and blurred by 2, 4 and 8 px (the refinement's levels; longer steps).
+    let margin: f64 = std::env::var("MI_MARGIN")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(-0.15);
+    let landscape = std::env::var("MI_LANDSCAPE").as_deref() != Ok("0");
     for (blur, scale) in [(0.0, 1.0f64), (2.0, 2.0), (4.0, 3.0), (8.0, 5.0)] {
+        if !landscape {
+            break;
+        }
         let mut view = objective.restricted_to_view(&truth, -0.15);
         for s in &mut view.scenes {
             s.map = s.map.gaussian_blur(blur);
@@ -96,7 +113,37 @@ fn main() {
             println!("{line}");
         }
     }
-    let options = MiRefineOptions::default();
+    // Knobs for experiments (defaults: the library's): MI_BLUR="8,4,2,1,0", MI_STRIDE=4,
+    // MI_RENORM=0|1, MI_SEARCH="starts,deg,m,blur,stride,iterations" (starts 0: no search).
+    let env_list = |name: &str| -> Option<Vec<f64>> {
+        std::env::var(name)
+            .ok()
+            .map(|v| v.split(',').filter_map(|x| x.trim().parse().ok()).collect())
+    };
+    let mut options = MiRefineOptions::default();
+    if let Some(b) = env_list("MI_BLUR") {
+        options.blur_px = b;
+    }
+    if let Some(s) = env_list("MI_STRIDE").and_then(|v| v.first().copied()) {
+        options.coarse_stride = s as usize;
+    }
+    if let Some(r) = env_list("MI_RENORM").and_then(|v| v.first().copied()) {
+        options.renormalise_blurred = r != 0.0;
+    }
+    let mut search = MiSearch::default();
+    if let Some(v) = env_list("MI_SEARCH") {
+        let d = MiSearch::default();
+        let g = |i: usize, def: f64| v.get(i).copied().unwrap_or(def);
+        search = MiSearch {
+            starts: g(0, d.starts as f64) as usize,
+            rotation_deg: g(1, d.rotation_deg),
+            translation_m: g(2, d.translation_m),
+            blur_px: g(3, d.blur_px),
+            stride: g(4, d.stride as f64) as usize,
+            max_iterations: g(5, d.max_iterations as f64) as usize,
+        };
+    }
+    println!("options: {options:?}\nsearch: {search:?}");
     let run = |rot_deg: f64, trans_m: f64, n: usize, seed: u64, print: bool| {
         let mut rng = SplitMix64(seed);
         let mut ends = Vec::new();
@@ -106,8 +153,13 @@ fn main() {
             let s = start(&truth, &mut rng, rot_deg, trans_m);
             // Only points well inside the image at the start (the inner 70 %): they stay in
             // view for every pose of the basin, so every pose is scored on the same points.
-            let view = objective.restricted_to_view(&s, -0.15);
-            match refine_mi(&view, &s, &options) {
+            let view = objective.restricted_to_view(&s, margin);
+            let result = if search.starts > 0 {
+                search_and_refine_mi(&view, &s, &search, &options)
+            } else {
+                refine_mi(&view, &s, &options)
+            };
+            match result {
                 Ok(r) => {
                     let (e0, e1) = (errors(&truth, &s), errors(&truth, &r.t_cam_lidar));
                     if print {
@@ -135,8 +187,17 @@ fn main() {
         }
         (ends, failed, t.elapsed().as_secs_f64())
     };
-    println!("restarts uniformly within ±5° and ±20 cm per axis:");
-    let (ends, failed, secs) = run(5.0, 0.2, n_starts, 7, true);
+    // MI_RANGE="deg,m": the start box of the main table (default L2E's 5°, 20 cm).
+    let range = env_list("MI_RANGE").unwrap_or_default();
+    let (range_deg, range_m) = (
+        range.first().copied().unwrap_or(5.0),
+        range.get(1).copied().unwrap_or(0.2),
+    );
+    println!(
+        "restarts uniformly within ±{range_deg}° and ±{:.0} cm per axis:",
+        range_m * 100.0
+    );
+    let (ends, failed, secs) = run(range_deg, range_m, n_starts, 7, true);
     let errs: Vec<(f64, f64)> = ends.iter().map(|t| errors(&truth, t)).collect();
     let converged = errs.iter().filter(|e| e.0 <= 0.1 && e.1 <= 5.0).count();
     // Spread: std of the end poses about their mean, in the tangent space at the truth.

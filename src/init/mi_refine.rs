@@ -6,7 +6,8 @@
 use nalgebra::{Matrix6, Vector6};
 
 use crate::geometry::SE3;
-use crate::graph::factors::mutual_information::{MiError, MutualInformation};
+use crate::graph::factors::mutual_information::{MiError, MiScene, MutualInformation};
+use crate::sources::image_file::GrayImage;
 
 /// Options of [`refine_mi`].
 #[derive(Clone, Debug)]
@@ -20,6 +21,20 @@ pub struct MiRefineOptions {
     /// Keep the translation of the start and refine the rotation only (for a single scene,
     /// whose MI constrains the translation weakly). Default `false`.
     pub rotation_only: bool,
+    /// Every level but the last scores every `coarse_stride`-th point of each scene (a fixed
+    /// stride, so the result is deterministic): blurred maps vary slowly, and a quarter of
+    /// the points places their peak as well as all of them. The last level uses every point.
+    /// Default 4; 1 uses every point everywhere.
+    pub coarse_stride: usize,
+    /// Stop a level when an accepted step raises MI by less than this fraction of it.
+    /// Default 1e-9.
+    pub function_tolerance: f64,
+    /// Rescale every blurred map so that its 99.5th percentile is 1 (clamped above). A blur
+    /// spreads a sparse map (laser spots in an event-count map) over many pixels and leaves
+    /// its values in the lowest one or two of the histogram's bins, where MI sees little but
+    /// the spot density; rescaling gives the blurred levels the whole histogram range.
+    /// Levels without blur are left as they are. Default `true`.
+    pub renormalise_blurred: bool,
 }
 
 impl Default for MiRefineOptions {
@@ -27,8 +42,11 @@ impl Default for MiRefineOptions {
         MiRefineOptions {
             blur_px: vec![8.0, 4.0, 2.0, 1.0],
             max_iterations: 50,
-            step_tolerance: 1e-7,
+            step_tolerance: 1e-6,
             rotation_only: false,
+            coarse_stride: 4,
+            function_tolerance: 1e-9,
+            renormalise_blurred: true,
         }
     }
 }
@@ -61,11 +79,58 @@ pub struct MiRefineResult {
 }
 
 fn blurred(objective: &MutualInformation, sigma: f64) -> MutualInformation {
-    let mut o = objective.clone();
-    for s in &mut o.scenes {
-        s.map = s.map.gaussian_blur(sigma);
+    level_objective(objective, sigma, 1, false)
+}
+
+/// `map` scaled so that its 99.5th percentile is 1, clamped to `[0, 1]` (unchanged when
+/// that percentile is 0).
+fn renormalised(mut map: GrayImage) -> GrayImage {
+    if map.data.is_empty() {
+        return map;
     }
-    o
+    let mut sorted = map.data.clone();
+    let k = ((sorted.len() - 1) as f64 * 0.995).round() as usize;
+    let top = *sorted.select_nth_unstable_by(k, f32::total_cmp).1;
+    if top > 0.0 && top.is_finite() {
+        for v in &mut map.data {
+            *v = (*v / top).clamp(0.0, 1.0);
+        }
+    }
+    map
+}
+
+/// `objective` with its maps blurred by `sigma` px (and, with `renormalise` and `sigma > 0`,
+/// rescaled as [`MiRefineOptions::renormalise_blurred`] says) and every `stride`-th point
+/// kept, built without copying the points it drops.
+pub fn level_objective(
+    objective: &MutualInformation,
+    sigma: f64,
+    stride: usize,
+    renormalise: bool,
+) -> MutualInformation {
+    let stride = stride.max(1);
+    let prepare = |map: &GrayImage| {
+        let blurred = map.gaussian_blur(sigma);
+        if renormalise && sigma > 0.0 {
+            renormalised(blurred)
+        } else {
+            blurred
+        }
+    };
+    MutualInformation {
+        camera: objective.camera.clone(),
+        scenes: objective
+            .scenes
+            .iter()
+            .map(|s| MiScene {
+                points: s.points.iter().step_by(stride).copied().collect(),
+                intensities: s.intensities.iter().step_by(stride).copied().collect(),
+                map: prepare(&s.map),
+            })
+            .collect(),
+        bins: objective.bins,
+        outside_value: objective.outside_value,
+    }
 }
 
 /// Ascends MI from `start`, coarse to fine.
@@ -77,8 +142,14 @@ pub fn refine_mi(
     let mut pose = *start;
     let mut levels = Vec::new();
     let mut last = None;
-    for &sigma in &options.blur_px {
-        let level = blurred(objective, sigma);
+    let n_levels = options.blur_px.len();
+    for (l, &sigma) in options.blur_px.iter().enumerate() {
+        let stride = if l + 1 < n_levels {
+            options.coarse_stride
+        } else {
+            1
+        };
+        let level = level_objective(objective, sigma, stride, options.renormalise_blurred);
         let (p, record, eval) = ascend(&level, pose, options)?;
         pose = p;
         levels.push(MiLevel {
@@ -139,16 +210,23 @@ fn ascend(
         let candidate = pose.compose(&SE3::exp(&step));
         match objective.evaluate(&candidate, true) {
             Ok(e) if e.mi > eval.mi => {
+                let gain = e.mi - eval.mi;
                 pose = candidate;
                 eval = e;
                 iterations += 1;
                 rejections = 0;
                 lambda = (lambda / 3.0).max(1e-9);
-                if step.norm() < options.step_tolerance {
+                if step.norm() < options.step_tolerance
+                    || gain <= options.function_tolerance * eval.mi.abs()
+                {
                     break;
                 }
             }
             _ => {
+                // A rejected step shorter than the tolerance: the next ones are shorter still.
+                if step.norm() < options.step_tolerance {
+                    break;
+                }
                 lambda *= 4.0;
                 rejections += 1;
             }
@@ -161,6 +239,87 @@ fn ascend(
         iterations,
     };
     Ok((pose, record, eval))
+}
+
+/// The coarse search stage of [`search_and_refine_mi`].
+#[derive(Clone, Debug)]
+pub struct MiSearch {
+    /// Starts besides the guess, spread evenly (R₆ sequence) within `±rotation_deg` per
+    /// rotation axis and `±translation_m` per translation axis (left offsets, camera frame).
+    /// Default 24.
+    pub starts: usize,
+    /// Half-width of the search box in rotation, degrees. Default 5.
+    pub rotation_deg: f64,
+    /// Half-width of the search box in translation, metres. Default 0.2.
+    pub translation_m: f64,
+    /// Blur of the search level, pixels. Default 12.
+    pub blur_px: f64,
+    /// Point stride of the search level. Default 8.
+    pub stride: usize,
+    /// Ascent iterations per start at most. Default 15.
+    pub max_iterations: usize,
+}
+
+impl Default for MiSearch {
+    fn default() -> Self {
+        MiSearch {
+            starts: 24,
+            rotation_deg: 5.0,
+            translation_m: 0.2,
+            blur_px: 12.0,
+            stride: 8,
+            max_iterations: 15,
+        }
+    }
+}
+
+/// A coarse search, then [`refine_mi`]: ascends a heavily blurred, subsampled level from
+/// `guess` and from `search.starts` offsets of it, keeps the start whose ascent ends with the
+/// highest MI (ties keep the earlier one: deterministic), and refines that pose coarse to
+/// fine with `options`. The search widens the basin to the size of its box; the cost is
+/// about `starts · max_iterations` evaluations of a level with `1/stride` of the points.
+pub fn search_and_refine_mi(
+    objective: &MutualInformation,
+    guess: &SE3,
+    search: &MiSearch,
+    options: &MiRefineOptions,
+) -> Result<MiRefineResult, MiError> {
+    let level = level_objective(
+        objective,
+        search.blur_px,
+        search.stride,
+        options.renormalise_blurred,
+    );
+    let level_options = MiRefineOptions {
+        max_iterations: search.max_iterations,
+        ..options.clone()
+    };
+    let mut best: Option<(SE3, f64)> = None;
+    let mut last_error = None;
+    for n in 0..=search.starts {
+        let start = if n == 0 {
+            *guess
+        } else {
+            let u = r6_point(n - 1);
+            let mut xi = Vector6::zeros();
+            for i in 0..3 {
+                xi[i] = (2.0 * u[i] - 1.0) * search.translation_m;
+                xi[3 + i] = ((2.0 * u[3 + i] - 1.0) * search.rotation_deg).to_radians();
+            }
+            SE3::exp(&xi).compose(guess)
+        };
+        match ascend(&level, start, &level_options) {
+            Ok((pose, record, _)) if best.as_ref().is_none_or(|b| record.mi_end > b.1) => {
+                best = Some((pose, record.mi_end))
+            }
+            Ok(_) => {}
+            Err(e) => last_error = Some(e),
+        }
+    }
+    let Some((pose, _)) = best else {
+        return Err(last_error.unwrap_or(MiError::TooFewPoints { used: 0 }));
+    };
+    refine_mi(objective, &pose, options)
 }
 
 /// Exhaustive search over rotations about the lidar axes (OpenCalib's brute-force search):

@@ -27,7 +27,7 @@
 //! All scenes share one histogram (L2E pools its static scenes), so that many weakly textured
 //! scenes add up to one well-conditioned objective.
 
-use nalgebra::{Matrix6, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix6, RowVector2, Vector2, Vector3, Vector6};
 use rayon::prelude::*;
 
 use crate::geometry::SE3;
@@ -178,11 +178,18 @@ impl MutualInformation {
     }
 
     /// The joint histogram (and its derivative) of `scene.points[range]`.
+    ///
+    /// Hot loop: each point is moved into the camera frame once (`R p + t` with `R` computed
+    /// once per call), projected once, and its pose derivative is formed for the *left*
+    /// perturbation in the camera frame, `∂(exp(ξ) p_c)/∂ξ = [I, −p_c^]`, whose row for a
+    /// projected gradient `w` is simply `[w, p_c × w]` (no 3×6 Jacobian per point);
+    /// [`MutualInformation::evaluate`] maps the result to the right perturbation once.
     fn accumulate(
         &self,
         scene: &MiScene,
         range: std::ops::Range<usize>,
-        t_cam_lidar: &SE3,
+        r: &Matrix3<f64>,
+        t: &Vector3<f64>,
         derivatives: bool,
     ) -> Partial {
         let b = self.bins;
@@ -196,61 +203,56 @@ impl MutualInformation {
         let mut used = 0usize;
         let mut inside = 0usize;
         let scale = (b - 1) as f64;
-        for (p, &r) in scene.points[range.clone()]
+        let k = *self.camera.pinhole();
+        for (p, &ri) in scene.points[range.clone()]
             .iter()
             .zip(&scene.intensities[range])
         {
-            let (pc, d_pose, _) = t_cam_lidar.act_with_jacobians(p);
-            let proj = if derivatives {
-                self.camera.project_with_jacobians(&pc)
-            } else {
-                self.camera
-                    .project(&pc)
-                    .map(|pixel| crate::geometry::camera::Projection {
-                        pixel,
-                        d_point: Default::default(),
-                        d_intrinsics: Default::default(),
-                    })
-            };
-            let sample = proj
-                .as_ref()
-                .and_then(|q| scene.map.bilinear(q.pixel.x, q.pixel.y));
-            let (m, du, dv, proj) = match (sample, proj) {
-                (Some((m, du, dv)), Some(q)) => {
-                    inside += 1;
-                    (m, du, dv, q)
+            let pc = r * p + t;
+            // Map value and its derivative ∂b/∂(left perturbation), when the point lands.
+            let mut landed = None;
+            if pc.z > 0.0 {
+                let iz = 1.0 / pc.z;
+                let xn = Vector2::new(pc.x * iz, pc.y * iz);
+                if derivatives {
+                    let (xd, d_xn, _) = self.camera.distort_with_jacobians(&xn);
+                    let pixel = k.to_pixel(&xd);
+                    if let Some((m, du, dv)) = scene.map.bilinear(pixel.x, pixel.y) {
+                        // w = (B−1) ∇I diag(fx, fy) ∂x_d/∂x_n ∂x_n/∂p_c  (1×3)
+                        let a = RowVector2::new(du * k.fx, dv * k.fy) * d_xn;
+                        let w =
+                            Vector3::new(a[0] * iz, a[1] * iz, -(a[0] * xn.x + a[1] * xn.y) * iz)
+                                * scale;
+                        let rot = pc.cross(&w);
+                        landed = Some((m, Vector6::new(w.x, w.y, w.z, rot.x, rot.y, rot.z)));
+                    }
+                } else {
+                    let pixel = k.to_pixel(&self.camera.distort(&xn));
+                    if let Some((m, _, _)) = scene.map.bilinear(pixel.x, pixel.y) {
+                        landed = Some((m, Vector6::zeros()));
+                    }
                 }
-                _ => match self.outside_value {
-                    Some(v) => (
-                        v,
-                        0.0,
-                        0.0,
-                        crate::geometry::camera::Projection {
-                            pixel: Default::default(),
-                            d_point: Default::default(),
-                            d_intrinsics: Default::default(),
-                        },
-                    ),
+            }
+            let (m, d_b) = match landed {
+                Some(x) => {
+                    inside += 1;
+                    x
+                }
+                None => match self.outside_value {
+                    Some(v) => (v, Vector6::zeros()),
                     None => continue,
                 },
             };
             used += 1;
-            let a = ((r * b as f64) as usize).min(b - 1);
+            let a = ((ri * b as f64) as usize).min(b - 1);
             let bi = 2.0 + m.clamp(0.0, 1.0) * scale;
             let k0 = bi.floor() as isize - 1;
-            let d_b = if derivatives {
-                // ∂bᵢ/∂ξ = (B−1) ∇I ∂π/∂p ∂(T p)/∂ξ.
-                let grad = nalgebra::RowVector2::new(du, dv) * proj.d_point * d_pose;
-                grad.transpose() * scale
-            } else {
-                Vector6::zeros()
-            };
-            for k in k0..k0 + 4 {
-                if k < 0 || k as usize >= kb {
+            for kk in k0..k0 + 4 {
+                if kk < 0 || kk as usize >= kb {
                     continue;
                 }
-                let (w, dw) = bspline3(k as f64 - bi);
-                let idx = a * kb + k as usize;
+                let (w, dw) = bspline3(kk as f64 - bi);
+                let idx = a * kb + kk as usize;
                 hist[idx] += w;
                 if derivatives {
                     // ∂β₃(κ − bᵢ)/∂ξ = −β₃′(κ − bᵢ) ∂bᵢ/∂ξ
@@ -306,12 +308,14 @@ impl MutualInformation {
             .enumerate()
             .flat_map(|(i, s)| (0..s.points.len().div_ceil(CHUNK)).map(move |c| (i, c * CHUNK)))
             .collect();
+        let r = t_cam_lidar.rotation().matrix();
+        let t = *t_cam_lidar.translation();
         let partial: Vec<Partial> = chunks
             .par_iter()
             .map(|&(i, start)| {
                 let scene = &self.scenes[i];
                 let end = (start + CHUNK).min(scene.points.len());
-                self.accumulate(scene, start..end, t_cam_lidar, derivatives)
+                self.accumulate(scene, start..end, &r, &t, derivatives)
             })
             .collect();
         let mut hist = vec![0.0f64; b * kb];
@@ -373,6 +377,11 @@ impl MutualInformation {
                     hessian -= dp_m[k] * dp_m[k].transpose() / p_m[k];
                 }
             }
+            // From the left perturbation of `accumulate` to the right one of the graph:
+            // `T exp(ξ) = exp(Ad_T ξ) T`, so `∂/∂ξ_right = Ad_Tᵀ ∂/∂ξ_left`.
+            let ad = t_cam_lidar.adjoint();
+            gradient = ad.transpose() * gradient;
+            hessian = ad.transpose() * hessian * ad;
             // PSD in exact arithmetic; remove rounding-level negative eigenvalues.
             let eig = nalgebra::SymmetricEigen::new(0.5 * (hessian + hessian.transpose()));
             hessian = eig.eigenvectors
