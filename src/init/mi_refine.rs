@@ -118,7 +118,7 @@ pub fn level_objective(
         }
     };
     MutualInformation {
-        camera: objective.camera.clone(),
+        camera: objective.camera,
         scenes: objective
             .scenes
             .iter()
@@ -446,6 +446,45 @@ mod tests {
         assert!(err < 0.5, "grid result {err}° from the truth");
         assert_eq!(pose.translation(), start.translation());
         assert!(best > mi.evaluate(&start, false).unwrap().mi);
+    }
+
+    /// The search stage finds the basin from 5.2° off (twice the start of
+    /// `ascent_recovers_a_synthetic_rotation`), and the same call gives the same pose.
+    #[test]
+    fn search_then_refine_recovers_a_far_rotation() {
+        let truth = SE3::from_xyz_rpy_deg([0.1, -0.05, 0.02], [-90.0, 0.0, -90.0]);
+        let mi = crate::graph::factors::mutual_information::tests::synthetic_objective(9, &truth);
+        let start = truth.compose(&SE3::from_xyz_rpy_deg([0.0; 3], [3.0, -3.0, 3.0]));
+        let search = MiSearch {
+            starts: 24,
+            rotation_deg: 4.0,
+            translation_m: 0.0,
+            blur_px: 4.0,
+            stride: 1,
+            max_iterations: 15,
+        };
+        let options = MiRefineOptions {
+            blur_px: vec![4.0, 1.0],
+            rotation_only: true,
+            ..MiRefineOptions::default()
+        };
+        let result = search_and_refine_mi(&mi, &start, &search, &options).unwrap();
+        let err = |t: &SE3| {
+            truth
+                .rotation()
+                .inverse()
+                .compose(t.rotation())
+                .angle()
+                .to_degrees()
+        };
+        assert!(
+            err(&result.t_cam_lidar) < 0.2 * err(&start),
+            "rotation error {}° from {}°",
+            err(&result.t_cam_lidar),
+            err(&start)
+        );
+        let again = search_and_refine_mi(&mi, &start, &search, &options).unwrap();
+        assert_eq!(again.t_cam_lidar.log(), result.t_cam_lidar.log());
     }
 
     /// On a synthetic textured plane (where a rotation and a translation parallel to the
