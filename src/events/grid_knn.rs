@@ -18,6 +18,12 @@
 //! and a cell's points are read from its contiguous `z` list alone, never from the point array.
 //! The sums are the same `f32` operations in the same order as the general path, so both paths
 //! return bit-identical results.
+//!
+//! Per query, the `k` best so far are kept sorted as integer keys (the bits of `(d², index)`,
+//! exact for finite `d² ≥ 0`), so the insertion costs integer compares and no `memmove`; and
+//! [`GridKnn::nearest_or_outlier`] can stop a query as soon as it is known to be a radius
+//! outlier ([`OutlierStop`]), sparing the isolated noise events, which would otherwise visit
+//! every cell within the radius, most of their search.
 
 /// A cloud bucketed by `(x, y)` cell, each cell sorted by `z`.
 pub struct GridKnn {
@@ -33,6 +39,16 @@ pub struct GridKnn {
     zs: Vec<f32>,
     /// Every `x`, `y` is an integer and the cell is 1: the exact-offset path applies.
     integer_pixels: bool,
+}
+
+/// Stop a query early once it is known to be a radius outlier (see
+/// [`GridKnn::nearest_or_outlier`]).
+#[derive(Clone, Copy, Debug)]
+pub struct OutlierStop {
+    /// Squared radius of the outlier test.
+    pub r2: f32,
+    /// The query is an outlier when fewer than this many neighbours lie within `r2`.
+    pub min_neighbours: usize,
 }
 
 /// Largest cell offset visited, per axis, beyond which a cell is never searched (radius
@@ -156,7 +172,8 @@ impl GridKnn {
             return;
         }
         if self.integer_pixels {
-            return self.nearest_on_pixels(points[i], i, k, r2, offsets, out);
+            self.nearest_on_pixels(points[i], i, k, r2, offsets, None, out);
+            return;
         }
         let q = points[i];
         let (cx, cy) = self.cell_xy(&q);
@@ -246,9 +263,36 @@ impl GridKnn {
         Some((&self.items[r.clone()], &self.zs[r]))
     }
 
+    /// [`GridKnn::nearest`], but on integer pixels (see [`GridKnn::pixel`]) the search ends as
+    /// soon as every cell that can hold a point within `stop.r2` has been read and fewer than
+    /// `stop.min_neighbours` were found there: the query is a radius outlier, `out` holds what
+    /// was found so far (sorted, but not the complete k nearest), and the return value is
+    /// `true`. Otherwise `out` is exactly what
+    /// [`GridKnn::nearest`] gives and the return value is `false`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn nearest_or_outlier(
+        &self,
+        points: &[[f32; 3]],
+        i: usize,
+        k: usize,
+        r2: f32,
+        offsets: &[(f32, i32, i32)],
+        stop: Option<OutlierStop>,
+        out: &mut Vec<(f32, u32)>,
+    ) -> bool {
+        if !self.integer_pixels || k == 0 {
+            self.nearest(points, i, k, r2, offsets, out);
+            return false;
+        }
+        out.clear();
+        self.nearest_on_pixels(points[i], i, k, r2, offsets, stop, out)
+    }
+
     /// [`GridKnn::nearest`] on integer pixels: `offsets` carry the exact `dx² + dy²` of every
     /// point of their cell, so a point's squared distance is `lb + dz²`, the same `f32` sum
-    /// `(dx² + dy²) + dz²` as the general path computes from the coordinates.
+    /// `(dx² + dy²) + dz²` as the general path computes from the coordinates. `true` when
+    /// `stop` ended it (see [`GridKnn::nearest_or_outlier`]).
+    #[allow(clippy::too_many_arguments)]
     #[inline]
     fn nearest_on_pixels(
         &self,
@@ -257,8 +301,9 @@ impl GridKnn {
         k: usize,
         r2: f32,
         offsets: &[(f32, i32, i32)],
+        stop: Option<OutlierStop>,
         out: &mut Vec<(f32, u32)>,
-    ) {
+    ) -> bool {
         let (cx, cy) = self.cell_xy(&q);
         let (cx, cy) = (cx as i64, cy as i64);
         let (cols, rows) = (self.cols as i64, self.rows as i64);
@@ -267,40 +312,81 @@ impl GridKnn {
         let reach = (r2.max(0.0).sqrt().ceil() as i64).min(MAX_REACH) + 1;
         let interior = cx >= reach && cy >= reach && cx + reach < cols && cy + reach < rows;
         let centre = cy * cols + cx;
-        let mut worst = r2;
-        let offer = |d2: f32, item: u32, out: &mut Vec<(f32, u32)>, worst: &mut f32| {
-            if out.len() == k {
-                if (d2, item) >= out[k - 1] {
-                    return;
-                }
-                out.pop();
-            }
-            let at = out.partition_point(|e| (e.0, e.1) < (d2, item));
-            out.insert(at, (d2, item));
-            if out.len() == k {
-                *worst = out[k - 1].0;
-            }
-        };
-        for &(lb, dx, dy) in offsets {
-            if lb > worst {
-                break;
-            }
+        let start = &self.start;
+        let cells = offsets.iter().filter_map(move |&(lb, dx, dy)| {
             let c = if interior {
                 (centre + dy as i64 * cols + dx as i64) as usize
             } else {
                 let (x, y) = (cx + dx as i64, cy + dy as i64);
                 if x < 0 || y < 0 || x >= cols || y >= rows {
-                    continue;
+                    return None;
                 }
                 (y * cols + x) as usize
             };
-            let (a, b) = (self.start[c] as usize, self.start[c + 1] as usize);
+            Some((lb, start[c] as usize, start[c + 1] as usize))
+        });
+        self.scan_pixel_cells(cells, q[2], i, k, r2, stop, out)
+    }
+
+    /// The search of [`GridKnn::nearest_on_pixels`] over cells `(lb, a, b)` given in
+    /// ascending `lb`; `true` when `stop` ended it (see [`GridKnn::nearest_or_outlier`]).
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn scan_pixel_cells(
+        &self,
+        cells: impl Iterator<Item = (f32, usize, usize)>,
+        qz: f32,
+        i: usize,
+        k: usize,
+        r2: f32,
+        stop: Option<OutlierStop>,
+        out: &mut Vec<(f32, u32)>,
+    ) -> bool {
+        let mut worst = r2;
+        // Until a cell beyond the outlier radius is reached, the outlier test is open.
+        let mut test = stop;
+        // Distances are finite and ≥ +0, so the bits of (d², index) as one u64 order exactly
+        // like the tuple: integer compares, and the new entry shifts in from the end.
+        let key = |e: (f32, u32)| (e.0.to_bits() as u64) << 32 | e.1 as u64;
+        let offer = |d2: f32, item: u32, out: &mut Vec<(f32, u32)>, worst: &mut f32| {
+            let kn = key((d2, item));
+            if out.len() == k {
+                if kn >= key(out[k - 1]) {
+                    return;
+                }
+                out[k - 1] = (d2, item);
+            } else {
+                out.push((d2, item));
+            }
+            let mut j = out.len() - 1;
+            while j > 0 && key(out[j - 1]) > kn {
+                out.swap(j - 1, j);
+                j -= 1;
+            }
+            if out.len() == k {
+                *worst = out[k - 1].0;
+            }
+        };
+        for (lb, a, b) in cells {
+            if lb > worst {
+                break;
+            }
+            if let Some(s) = test
+                && lb > s.r2
+            {
+                // Every point within s.r2 has been offered (d² = lb + dz² ≥ lb).
+                let m = s.min_neighbours;
+                if m > 0 && !(out.len() >= m && out[m - 1].0 <= s.r2) {
+                    return true;
+                }
+                test = None;
+            }
             if a == b {
                 continue;
             }
             if b == a + 1 {
                 // One event on this pixel (the common case): no search.
-                let dz = self.zs[a] - q[2];
+                let dz = self.zs[a] - qz;
                 let d2 = lb + dz * dz;
                 let item = self.items[a];
                 if d2 <= worst && item as usize != i {
@@ -309,16 +395,16 @@ impl GridKnn {
                 continue;
             }
             let zs = &self.zs[a..b];
-            let pos = zs.partition_point(|&z| z < q[2]);
+            let pos = zs.partition_point(|&z| z < qz);
             let (mut lo, mut hi) = (pos, pos);
             loop {
                 let dz_lo = if lo > 0 {
-                    q[2] - zs[lo - 1]
+                    qz - zs[lo - 1]
                 } else {
                     f32::INFINITY
                 };
                 let dz_hi = if hi < zs.len() {
-                    zs[hi] - q[2]
+                    zs[hi] - qz
                 } else {
                     f32::INFINITY
                 };
@@ -343,6 +429,7 @@ impl GridKnn {
                 offer(d2, item, out, &mut worst);
             }
         }
+        false
     }
 }
 
@@ -399,6 +486,61 @@ mod tests {
                 assert_eq!(out, brute(pts, i, k, (r * r) as f32), "point {i}");
             }
         }
+    }
+
+    #[test]
+    fn outlier_stop_only_ends_outlier_queries_and_changes_nothing_else() {
+        let mut s = 99u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 40) as f32 / (1u64 << 24) as f32
+        };
+        // A dense block of pixels with duplicates and a sparse scatter (outliers).
+        let mut pts: Vec<[f32; 3]> = (0..3000)
+            .map(|_| [(rnd() * 30.0).floor(), (rnd() * 20.0).floor(), rnd() * 20.0])
+            .collect();
+        pts.extend((0..300).map(|_| {
+            [
+                (rnd() * 300.0).floor(),
+                (rnd() * 200.0).floor(),
+                rnd() * 20.0,
+            ]
+        }));
+        let g = GridKnn::new(&pts).expect("finite cloud");
+        let (k, r2) = (16, 25.0);
+        let offs = g.offsets(5.0);
+        let stop = OutlierStop {
+            r2: 9.0,
+            min_neighbours: 3,
+        };
+        let (mut want, mut got) = (Vec::new(), Vec::new());
+        let (mut outliers, mut stopped_n) = (0, 0);
+        for i in 0..pts.len() {
+            let bf = brute(&pts, i, k, r2);
+            g.nearest(&pts, i, k, r2, &offs, &mut want);
+            assert_eq!(want, bf, "point {i}");
+            assert!(!g.nearest_or_outlier(&pts, i, k, r2, &offs, None, &mut got));
+            assert_eq!(got, want, "point {i}");
+            let is_outlier = !(want.len() >= 3 && want[2].0 <= 9.0);
+            let stopped = g.nearest_or_outlier(&pts, i, k, r2, &offs, Some(stop), &mut got);
+            outliers += is_outlier as usize;
+            stopped_n += stopped as usize;
+            if stopped {
+                assert!(is_outlier, "point {i}");
+                // Everything within the outlier radius was found, and it is too little.
+                let close: Vec<_> = want.iter().filter(|e| e.0 <= 9.0).copied().collect();
+                assert!(close.len() < 3, "point {i}");
+                assert_eq!(&got[..close.len()], &close[..], "point {i}");
+            } else {
+                assert_eq!(got, want, "point {i}");
+            }
+        }
+        assert!(
+            outliers > 100 && stopped_n > 100,
+            "{outliers} outliers, {stopped_n} stopped"
+        );
     }
 
     #[test]

@@ -10,18 +10,20 @@
 use rayon::prelude::*;
 
 use crate::events::denoise::is_noise;
-use crate::events::grid_knn::GridKnn;
+use crate::events::grid_knn::{GridKnn, OutlierStop};
 use crate::events::params::DenoiseParams;
 
 /// k-NN graph and local plane estimates of one cloud.
 pub struct LocalPlanes {
     /// Neighbours per point (self excluded); fewer when the cloud is small.
     pub k: usize,
-    /// `k` neighbour indices per point, flat; `u32::MAX` pads missing ones.
+    /// `k` neighbour indices per point, flat; `u32::MAX` pads missing ones. A noise point's row
+    /// holds only its neighbours within the denoise radius (its search stops there).
     pub neighbours: Vec<u32>,
-    /// Unit normal per point (`[0, 0, 0]` when undefined: degenerate neighbourhood).
+    /// Unit normal per point (`[0, 0, 0]` when undefined: degenerate neighbourhood, or a noise
+    /// point, whose normal is never needed).
     pub normals: Vec<[f32; 3]>,
-    /// Surface variation `λ₀/(λ₀+λ₁+λ₂)` per point (1 when undefined).
+    /// Surface variation `λ₀/(λ₀+λ₁+λ₂)` per point (1 when undefined or noise).
     pub curvature: Vec<f32>,
     /// Radius-outlier flag per point.
     pub noise: Vec<bool>,
@@ -66,6 +68,10 @@ pub fn local_planes(
     let mut normals = vec![[0f32; 3]; n];
     let mut curvature = vec![1f32; n];
     let mut noise = vec![false; n];
+    let stop = denoise.map(|dp| OutlierStop {
+        r2: (dp.radius_px * dp.radius_px) as f32,
+        min_neighbours: dp.min_neighbours,
+    });
     const BLOCK: usize = 4096;
     neighbours
         .par_chunks_mut(BLOCK * k)
@@ -79,7 +85,7 @@ pub fn local_planes(
             for j in 0..nm.len() {
                 let i = b * BLOCK + j;
                 let q = points[i];
-                grid.nearest(points, i, k, r2, &offsets, &mut found);
+                let outlier = grid.nearest_or_outlier(points, i, k, r2, &offsets, stop, &mut found);
                 d2.clear();
                 let row = &mut nb[j * k..(j + 1) * k];
                 let m = found.len();
@@ -88,7 +94,11 @@ pub fn local_planes(
                     d2.push(d);
                 }
                 if let Some(dp) = denoise {
-                    ns[j] = is_noise(&d2, dp);
+                    ns[j] = outlier || is_noise(&d2, dp);
+                    if ns[j] {
+                        // Noise never seeds or joins a plane: its normal is never read.
+                        continue;
+                    }
                 }
                 if m < 3 {
                     continue;

@@ -103,6 +103,16 @@ pub struct Region {
     pub moments: Moments,
 }
 
+/// The bits of `c` mapped so that unsigned integer order is `f32::total_cmp` order.
+fn total_order_bits(c: f32) -> u32 {
+    let b = c.to_bits();
+    if b & 0x8000_0000 != 0 {
+        !b
+    } else {
+        b | 0x8000_0000
+    }
+}
+
 fn p64(p: [f32; 3]) -> [f64; 3] {
     [p[0] as f64, p[1] as f64, p[2] as f64]
 }
@@ -122,14 +132,13 @@ pub fn segment_planes(
     let max_seed = params.max_seed_curvature as f32;
     let valid = |i: usize| !lp.noise[i] && lp.normals[i] != [0.0; 3];
 
-    let mut order: Vec<u32> = (0..n as u32)
+    // Seeds by (curvature, index): one u64 key each, then a plain integer sort.
+    let mut keys: Vec<u64> = (0..n as u32)
         .filter(|&i| valid(i as usize) && lp.curvature[i as usize] <= max_seed)
+        .map(|i| (total_order_bits(lp.curvature[i as usize]) as u64) << 32 | i as u64)
         .collect();
-    order.sort_by(|&a, &b| {
-        lp.curvature[a as usize]
-            .total_cmp(&lp.curvature[b as usize])
-            .then(a.cmp(&b))
-    });
+    keys.sort_unstable();
+    let order: Vec<u32> = keys.into_iter().map(|key| key as u32).collect();
 
     let mut label = vec![NONE; n];
     let mut regions: Vec<(Vec<u32>, Moments)> = Vec::new();
@@ -262,6 +271,31 @@ pub fn segment_planes(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn seed_keys_sort_like_total_cmp() {
+        let v = [
+            0.3f32,
+            -0.0,
+            0.0,
+            f32::NAN,
+            -1.0,
+            1e-30,
+            f32::INFINITY,
+            0.1,
+            -f32::NAN,
+            f32::MIN_POSITIVE,
+        ];
+        for a in v {
+            for b in v {
+                assert_eq!(
+                    total_order_bits(a).cmp(&total_order_bits(b)),
+                    a.total_cmp(&b),
+                    "{a} vs {b}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn moments_merge_equals_adding_all_points() {
