@@ -23,7 +23,9 @@
 //! exact for finite `d² ≥ 0`), so the insertion costs integer compares and no `memmove`; and
 //! [`GridKnn::nearest_or_outlier`] can stop a query as soon as it is known to be a radius
 //! outlier ([`OutlierStop`]), sparing the isolated noise events, which would otherwise visit
-//! every cell within the radius, most of their search.
+//! every cell within the radius, most of their search. On one dense 50 ms EVK4 window
+//! (581 125 events, `examples/line_stages.rs`, machine load ≈ 14) that took the queries from
+//! 447 to 339 ms of thread CPU time and the whole window from 914 to 789 ms, same neighbours.
 
 /// A cloud bucketed by `(x, y)` cell, each cell sorted by `z`.
 pub struct GridKnn {
