@@ -34,6 +34,12 @@ pub struct Simulation {
     /// stands still. Default: no segments (static rig).
     #[serde(default)]
     pub motion: Vec<MotionSegment>,
+    /// How the target moves about its own centre (in its own frame, as a board is waved in
+    /// front of fixed cameras): segments as for `motion`, `amplitude_deg` tilting the target
+    /// about its own axes. Outside every segment it rests at `scene.target_*`. Default: no
+    /// segments (fixed target).
+    #[serde(default)]
+    pub target_motion: Vec<MotionSegment>,
 }
 
 impl Simulation {

@@ -50,7 +50,7 @@ pub struct CameraView {
 
 impl CameraView {
     /// Takes `m` as this view's match (its lines from the detections' pixels).
-    fn accept(&mut self, m: TargetMatch) {
+    pub(crate) fn accept(&mut self, m: TargetMatch) {
         self.lines = m
             .pairs
             .iter()

@@ -29,6 +29,16 @@ pub enum SensorInput {
     PcdDir(PathBuf),
     /// A folder of KITTI `.bin` scans.
     KittiDir(PathBuf),
+    /// A frame camera's images: a folder or glob of stamped PNG/JPEG files
+    /// (`sources::image_sequence`), e.g. the simulator's `<camera>/` folder.
+    Images(PathBuf),
+    /// A frame camera's `sensor_msgs/msg/Image` topic in an MCAP or rosbag2 recording.
+    ImageTopic {
+        /// The bag.
+        path: PathBuf,
+        /// The topic.
+        topic: String,
+    },
     /// Something this pipeline cannot read yet (named in the error when it is needed).
     Unsupported(String),
 }
@@ -63,7 +73,9 @@ impl Inputs {
                 let p = match i {
                     SensorInput::Events { path, .. }
                     | SensorInput::PcdDir(path)
-                    | SensorInput::KittiDir(path) => path,
+                    | SensorInput::KittiDir(path)
+                    | SensorInput::Images(path)
+                    | SensorInput::ImageTopic { path, .. } => path,
                     SensorInput::Unsupported(_) => return None,
                 };
                 Some((n.clone(), p.clone(), self.simulated.contains(n)))
@@ -109,11 +121,7 @@ pub fn resolve_inputs(
                         }
                     }
                     Some(p) if s.kind == crate::config::SensorKind::FrameCamera => {
-                        SensorInput::Unsupported(format!(
-                            "frame cameras are not calibrated by `solve` yet (the simulator \
-                             wrote its images to {})",
-                            p.display()
-                        ))
+                        SensorInput::Images(p.clone())
                     }
                     Some(p) => SensorInput::PcdDir(p.clone()),
                     None => SensorInput::Unsupported(format!(
@@ -137,6 +145,19 @@ pub fn resolve_inputs(
                         path: p,
                         topic: topic.map(|t| t.to_string()),
                     },
+                    (SourceKindName::Images, _)
+                        if s.kind == crate::config::SensorKind::FrameCamera =>
+                    {
+                        SensorInput::Images(p)
+                    }
+                    (SourceKindName::Mcap | SourceKindName::Rosbag2, Some(t))
+                        if s.kind == crate::config::SensorKind::FrameCamera =>
+                    {
+                        SensorInput::ImageTopic {
+                            path: p,
+                            topic: t.to_string(),
+                        }
+                    }
                     (SourceKindName::PcdDir, _) => SensorInput::PcdDir(p),
                     (SourceKindName::KittiDir, _) => SensorInput::KittiDir(p),
                     (k, _) => SensorInput::Unsupported(format!(

@@ -20,6 +20,7 @@
 
 pub mod camera_views;
 pub mod cluster_covariance;
+pub mod frame_views;
 pub mod inputs;
 pub mod lidar_views;
 pub mod output;
@@ -247,8 +248,24 @@ pub fn calibrate(
         .unwrap_or(50_000_000);
     let mut instants: Vec<ViewInstant> = Vec::new();
     let mut view_lidar: BTreeMap<u32, (usize, usize, usize)> = BTreeMap::new();
+    let frame_stamps = frame_views::instant_candidates(loaded, &plan, &inputs)?;
     for (ci, c) in plan.captures.iter().enumerate() {
         if !c.uses.contains(&CaptureUse::Lines) {
+            continue;
+        }
+        // a frame camera observes only at its image stamps: every view is taken at one
+        if let Some(stamps) = &frame_stamps {
+            let span = span_ns(c.span_s);
+            for (t, _) in pick_instants(span, Some(stamps), options.max_views, window_ns, 0) {
+                let view = instants.len() as u32;
+                let (capture, lidar_view) = (ci, None);
+                instants.push(ViewInstant {
+                    view,
+                    t_ns: t,
+                    capture,
+                    lidar_view,
+                });
+            }
             continue;
         }
         let lidar_key = lidar_views
@@ -708,30 +725,36 @@ fn camera_stage(
         .model
         .build(params.as_slice())
         .map_err(|e| format!("the guess is not a valid camera: {e}"))?;
-    let ev = loaded
-        .rig
-        .event_camera
-        .iter()
-        .find(|c| c.name.as_str() == cam.name)
-        .ok_or("only event cameras are calibrated by `solve` so far (frame cameras: planned)")?;
-    let line_params = crate::events::LineParams::from_rig(w, h, &ev.line_detection);
-    let window_ns = (ev.line_detection.window_ms() * 1e6) as i64;
     let mine: Vec<(u32, i64)> = instants
         .iter()
         .filter(|v| plan.captures[v.capture].sensors.contains(&cam.name))
         .map(|v| (v.view, v.t_ns))
         .collect();
     progress.stage(&format!("lines {}", cam.name), Some(mine.len() as u64));
-    let mut views: Vec<CameraView> = camera_views::camera_views(
-        input,
-        &mine,
-        window_ns,
-        &line_params,
-        &guess_camera,
-        model,
-        priors,
-        &|n| progress.advance(n),
-    )
+    let advance = |n| progress.advance(n);
+    let mut views: Vec<CameraView> = if let Some(fc) = frame_views::frame_config(loaded, &cam.name)
+    {
+        frame_views::frame_views(input, &mine, fc, &guess_camera, model, priors, &advance)
+    } else {
+        let ev = loaded
+            .rig
+            .event_camera
+            .iter()
+            .find(|c| c.name.as_str() == cam.name)
+            .ok_or("neither an event nor a frame camera")?;
+        let line_params = crate::events::LineParams::from_rig(w, h, &ev.line_detection);
+        let window_ns = (ev.line_detection.window_ms() * 1e6) as i64;
+        camera_views::camera_views(
+            input,
+            &mine,
+            window_ns,
+            &line_params,
+            &guess_camera,
+            model,
+            priors,
+            &advance,
+        )
+    }
     .map_err(|e| e.to_string())?;
     let rematched = keep_views_on_track(&mut views, &guess_camera, model, progress);
     let matched: Vec<&CameraView> = views

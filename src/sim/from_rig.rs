@@ -441,7 +441,12 @@ fn scene_from_rig(rig: &RigFile, up_is_z: bool) -> Result<Scene, FromRigError> {
         Unit::new_normalize(r_world_room * scene.lighting.towards_light.into_inner());
     scene.add_furnished_room(t_world_room, size_room);
     let t_world_target = pose(sim.scene.target_xyz_m(), sim.scene.target_rpy_deg());
-    scene.target_motion = Trajectory::fixed(t_world_target);
+    scene.target_motion = if sim.target_motion.is_empty() {
+        Trajectory::fixed(t_world_target)
+    } else {
+        // the rig's motion kinds about the target's rest pose: T_world_target(t) = rest · offset
+        rig_trajectory(&sim.target_motion, *sim.duration_s)?.about(t_world_target)
+    };
     let Some(target) = &rig.target else {
         return Ok(scene);
     };

@@ -111,6 +111,15 @@ impl From<Trajectory> for Vec<Segment> {
 }
 
 impl Trajectory {
+    /// The same motion about `base`: `T(t) = base · self(t)` (every segment's base
+    /// pre-multiplied), e.g. a sweep made about a target's rest pose.
+    pub fn about(mut self, base: Isometry3<f64>) -> Self {
+        for s in &mut self.segments {
+            s.base = base * s.base;
+        }
+        self
+    }
+
     /// A trajectory from contiguous segments.
     pub fn new(segments: Vec<Segment>) -> Result<Self, TrajectoryError> {
         if segments.is_empty() {
