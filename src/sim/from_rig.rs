@@ -807,7 +807,7 @@ mod tests {
     fn box_target_is_centred_with_its_12_edges_the_model_lines() {
         let rec = recording_from_rig(&load(DEMO).rig).expect("the demo rig simulates");
         let t = rec.scene.target_motion.pose(0.0);
-        assert!(close(&t, [2.0, 0.0, -0.15], [0.0, 0.0, 30.0]));
+        assert!(close(&t, [2.0, 0.0, -0.15], [0.0, -20.0, 30.0]));
         // T_ref_target(t) from the truth: at rest at the start and end, moving in the sweep.
         let truth = rec.truth();
         assert_eq!(truth.t_ref_target(0.0), t);
@@ -909,17 +909,25 @@ mod tests {
             .cast(&Point3::new(0.0, 2.0, 0.0), &Vector3::x(), 0.0, 100.0)
             .expect("a wall");
         assert!((ahead.distance - 4.0).abs() < 1e-12);
-        // Straight down from the box's centre, past its bottom face: the stand's top, 1 mm
-        // below it.
+        // Straight down from the box's centre, past its bottom face (tipped 20°: 0.15 m /
+        // cos 20° below the centre): the stand's top, 1 mm below the box's lowest corner.
         let t = rec.scene.target_motion.pose(0.0);
         let centre = t * Point3::origin();
+        let bottom = 0.15 / 20.0_f64.to_radians().cos();
+        let lowest = (0..8)
+            .map(|i| {
+                let s = |b: usize, v: f64| if i >> b & 1 == 1 { v } else { -v };
+                centre.z - (t * Point3::new(s(0, 0.3), s(1, 0.2), s(2, 0.15))).z
+            })
+            .fold(0.0, f64::max);
         let hit = posed
-            .cast(&centre, &-Vector3::z(), 0.15 + 1e-6, 100.0)
+            .cast(&centre, &-Vector3::z(), bottom + 1e-6, 100.0)
             .expect("the stand");
         assert!(
-            (hit.distance - 0.151).abs() < 1e-9,
-            "the stand top is {} m below the box centre",
-            hit.distance
+            (hit.distance - (lowest + 1e-3)).abs() < 1e-9,
+            "the stand top is {} m below the box centre, expected {}",
+            hit.distance,
+            lowest + 1e-3
         );
         assert!(hit.point.z > -1.5 + 0.5);
         // The box is seen from the reference: its −x face at 2.0 − 0.3 m (± the yaw).
