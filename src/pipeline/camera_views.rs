@@ -49,6 +49,21 @@ pub struct CameraView {
 }
 
 impl CameraView {
+    /// A view with `events` events and nothing detected or matched yet.
+    pub fn new(view: u32, t_ns: i64, events: usize) -> Self {
+        CameraView {
+            view,
+            t_ns,
+            events,
+            detected: 0,
+            matched: None,
+            failure: None,
+            lines: Vec::new(),
+            observed: Vec::new(),
+            raw_points: Vec::new(),
+        }
+    }
+
     /// Takes `m` as this view's match (its lines from the detections' pixels).
     pub(crate) fn accept(&mut self, m: TargetMatch) {
         self.lines = m
@@ -122,17 +137,7 @@ pub fn camera_views(
                 t_start_ns: t - window_ns / 2,
                 t_end_ns: t + window_ns / 2,
             };
-            let mut cv = CameraView {
-                view,
-                t_ns: t,
-                events: chunk.len(),
-                detected: 0,
-                matched: None,
-                failure: None,
-                lines: Vec::new(),
-                observed: Vec::new(),
-                raw_points: Vec::new(),
-            };
+            let mut cv = CameraView::new(view, t, chunk.len());
             let lines = match detect_lines(chunk, &w, view as usize, params) {
                 Ok(l) => l,
                 Err(e) => {

@@ -221,17 +221,7 @@ pub fn frame_views(
         .par_iter()
         .zip(instants.par_iter())
         .map(|(frame, &(view, t))| {
-            let mut cv = CameraView {
-                view,
-                t_ns: t,
-                events: 0,
-                detected: 0,
-                matched: None,
-                failure: None,
-                lines: Vec::new(),
-                observed: Vec::new(),
-                raw_points: Vec::new(),
-            };
+            let mut cv = CameraView::new(view, t, 0);
             let Some((w, h, px)) = frame else {
                 cv.failure = Some(format!(
                     "no image within {} ms of the view instant",

@@ -465,8 +465,9 @@ fn merge_scans(
     }))
 }
 
-/// Event counts scaled to `[0, 1]` by their 99th percentile over the pixels that fired.
-fn count_map(counts: &[u32], w: usize, h: usize) -> GrayImage {
+/// Event counts scaled to `[0, 1]` by their 99th percentile over the pixels that fired (also
+/// the maps of the simulated static scenes in `testing::mi_static_scenes`).
+pub(crate) fn count_map(counts: &[u32], w: usize, h: usize) -> GrayImage {
     let mut fired: Vec<u32> = counts.iter().copied().filter(|&c| c > 0).collect();
     let top = if fired.is_empty() {
         1.0

@@ -14,7 +14,6 @@ use crate::sim::{
     EventCameraConfig, EventCameraSim, EventSensorPreset, LidarConfig, LidarPreset, LidarSim,
     Scene, Trajectory,
 };
-use crate::sources::image_file::GrayImage;
 
 /// Settings of [`static_captures`].
 #[derive(Clone, Debug)]
@@ -176,7 +175,7 @@ pub fn static_captures(options: &StaticCaptureOptions) -> Result<StaticCaptures,
                     .map(|p| p.intensity as f64)
                     .collect::<Vec<_>>(),
             ),
-            map: count_map(&counts, w as usize, h as usize),
+            map: crate::pipeline::mi_views::count_map(&counts, w as usize, h as usize),
         });
     }
     Ok(StaticCaptures {
@@ -185,22 +184,6 @@ pub fn static_captures(options: &StaticCaptureOptions) -> Result<StaticCaptures,
         scenes,
         laser_events,
     })
-}
-
-/// Event counts scaled to `[0, 1]` by their 99th percentile over the pixels that fired.
-fn count_map(counts: &[u32], w: usize, h: usize) -> GrayImage {
-    let mut fired: Vec<u32> = counts.iter().copied().filter(|&c| c > 0).collect();
-    let top = if fired.is_empty() {
-        1.0
-    } else {
-        let k = ((fired.len() - 1) as f64 * 0.99).round() as usize;
-        (*fired.select_nth_unstable(k).1).max(1) as f64
-    };
-    let mut map = GrayImage::new(w, h);
-    for (m, &c) in map.data.iter_mut().zip(counts) {
-        *m = (c as f64 / top).min(1.0) as f32;
-    }
-    map
 }
 
 #[cfg(test)]
