@@ -45,20 +45,20 @@ fn demo_rig_stereo_cameras_and_lidar_against_the_truth() {
             s.or_else(|| cam.distortion_sigma.as_ref().and_then(|s| s.get(n)))
                 .expect("σ")
         };
-        // focal: 0.1 % is the target (this version: 0.10–0.11 % left, 0.02–0.04 % right);
-        // k1: 0.005
+        // focal: 0.1 % is the target (met: this version 0.04 % in both cameras); k1: 0.005
         assert!(
-            err("fx").abs() / 1650.0 < 0.0015,
+            err("fx").abs() / 1650.0 < 0.001,
             "{name} fx error {}",
             err("fx")
         );
         assert!(
-            err("fy").abs() / 1650.0 < 0.0015,
+            err("fy").abs() / 1650.0 < 0.001,
             "{name} fy error {}",
             err("fy")
         );
         assert!(err("k1").abs() < 0.005, "{name} k1 error {}", err("k1"));
-        // principal point: 0.5 px is the target; this version reaches 1.1–2.0 px
+        // principal point: 0.5 px is the target; this version: cx +2.0/+2.5 px, cy +1.4/+1.3
+        // px (left/right), a detection bias (the same with other seeds; none with exact lines)
         assert!(err("cx").abs() < 3.0 && err("cy").abs() < 3.0, "{name} pp");
         for n in ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"] {
             assert!(
@@ -69,11 +69,11 @@ fn demo_rig_stereo_cameras_and_lidar_against_the_truth() {
             );
         }
         let (rot, trans) = pose_error(&result.calib, truth, "os1", name);
-        // lidar–camera: 0.1° and 5 mm are the targets; this version: 0.10–0.11°, 2.5–2.6 mm
+        // lidar–camera: 0.1° and 5 mm are the targets; this version: 0.12–0.13°, 1.3 mm
         assert!(rot < 0.15 && trans < 0.005, "os1→{name}: {rot}° {trans} m");
     }
     let (rot, trans) = pose_error(&result.calib, truth, "evk4_left", "evk4_right");
-    // stereo: 0.05° and 1 mm are the targets (met: this version 0.03° and 0.77 mm)
+    // stereo: 0.05° and 1 mm are the targets (met: this version 0.015° and 0.16 mm)
     assert!(trans < 0.001, "stereo translation {trans} m");
     assert!(rot < 0.05, "stereo rotation {rot}°");
 }

@@ -125,8 +125,11 @@ pub struct MatchOptions {
     pub max_rotation_samples: usize,
     /// Direction frames (rotations up to relabelling the model's direction groups) kept for
     /// the translation stage; each is tried with every labelling (six for a box, two for a
-    /// board). \[40: with a few true lines among spurious ones, wrong rotations often explain as
-    /// many directions as the true one; only the translation stage tells them apart\]
+    /// board). \[150: in a room, floor, wall and door edges share a few vanishing points, and
+    /// dozens of wrong rotations explain more detections' directions than the target's own
+    /// (on the demo sweep the true frame often ranked below the 40th: 28 of 78 views were
+    /// matched right with 40, 60 with 150, at ~2.5x the time per view); only the translation
+    /// stage tells them apart\]
     pub rotations_kept: usize,
     /// Detection triples drawn per labelling in the translation stage. \[12\]
     pub max_translation_samples: usize,
@@ -148,7 +151,7 @@ impl Default for MatchOptions {
             min_length_px: 15.0,
             min_lines: 5,
             max_rotation_samples: 400,
-            rotations_kept: 40,
+            rotations_kept: 150,
             max_translation_samples: 12,
             refine_candidates: 8,
             prior_search_px: 30.0,
