@@ -102,6 +102,84 @@ fn input_files(
     out
 }
 
+/// Per camera, the warning of `init::weak_intrinsics` when its lines leave pinhole intrinsics
+/// weakly observed in image units (e.g. only near-parallel lines: "fy and cy are weakly
+/// observed"), from the marginal covariance of its intrinsics and its kept lines. The solver's
+/// own observability check normalises by the diagonal and misses this kind of weakness.
+fn weak_intrinsics_warnings(
+    graph: &RigGraph,
+    solution: &GraphSolution,
+    cov: &crate::solve::Covariance,
+) -> Vec<String> {
+    use crate::init::weak_intrinsics::{WeakIntrinsicsOptions, weak_intrinsics};
+    let mut out = Vec::new();
+    for (ci, c) in graph.cameras.iter().enumerate() {
+        let Some(block) = cov.block(&Key::intrinsics(&c.name)) else {
+            continue;
+        };
+        let kept: Vec<&super::rig_graph::LineObs> = graph
+            .lines
+            .iter()
+            .enumerate()
+            .filter(|(i, o)| o.camera == ci && !solution.rejected_lines.contains(i))
+            .map(|(_, o)| o)
+            .collect();
+        let weak = weak_intrinsics(
+            &c.params,
+            block,
+            kept.iter().flat_map(|o| o.points.iter()),
+            kept.iter().map(|o| &o.model),
+            &WeakIntrinsicsOptions::default(),
+        );
+        let Some(weak) = weak else { continue };
+        // a relatively weak direction still known to a pixel or so (cx, cy of the demo:
+        // σ 1 px against 0.2 px for the focal lengths) is not worth a warning
+        let worst_px = weak
+            .directions
+            .iter()
+            .map(|d| d.sigma_px)
+            .fold(0.0, f64::max);
+        if let Some(text) = weak.warning().filter(|_| worst_px > WEAK_INTRINSICS_PX) {
+            out.push(format!("camera `{}`: {text}", c.name));
+            continue;
+        }
+        // all four weak alike (the relative test above sees nothing): in absolute terms
+        let (mut rx, mut ry) = (0.0f64, 0.0f64);
+        for p in kept.iter().flat_map(|o| o.points.iter()) {
+            rx = rx.max((p.x - c.params[2]).abs());
+            ry = ry.max((p.y - c.params[3]).abs());
+        }
+        let shift = [rx / c.params[0], ry / c.params[1], 1.0, 1.0];
+        let names = ["fx", "fy", "cx", "cy"];
+        let weak_abs: Vec<String> = (0..4)
+            .filter(|&i| weak.sigma[i] * shift[i] > WEAK_INTRINSICS_PX)
+            .map(|i| format!("σ {} = {:.3} px", names[i], weak.sigma[i]))
+            .collect();
+        if !weak_abs.is_empty() {
+            let cause = match weak.line_spread_deg {
+                Some(s) if s <= weak.parallel_deg => {
+                    format!(
+                        "all observed lines are near-parallel (3-D directions within {s:.1}°): "
+                    )
+                }
+                _ => String::new(),
+            };
+            out.push(format!(
+                "camera `{}`: {cause}its lines leave the intrinsics weakly observed ({}; more \
+                 than {WEAK_INTRINSICS_PX} px of image displacement): show it lines in more \
+                 directions, across the image",
+                c.name,
+                weak_abs.join(", ")
+            ));
+        }
+    }
+    out
+}
+
+/// Weak intrinsics are reported when their σ moves the farthest observed point by more than
+/// this, px (the demo's least-known, cx and cy, have σ ≈ 1 px).
+const WEAK_INTRINSICS_PX: f64 = 5.0;
+
 fn stats(sensor: &str, factor: &str, unit: &str, values: &[f64], outliers: u64) -> ResidualStats {
     let mut abs: Vec<f64> = values
         .iter()
@@ -181,8 +259,12 @@ pub fn build_calibration(
     }
     let clusters: Vec<Vec<usize>> = lb.iter().chain(&pb).flatten().map(|&b| vec![b]).collect();
     let sigmas = match covariance(problem, &keys, &CovarianceOptions::default()) {
-        Ok(_) => match super::cluster_covariance::cluster_robust_sigma(problem, &clusters, &keys) {
-            Ok(s) => Some(s),
+        Ok(cov) => match super::cluster_covariance::cluster_robust_sigma(problem, &clusters, &keys)
+        {
+            Ok(s) => {
+                warnings.extend(weak_intrinsics_warnings(graph, solution, &cov));
+                Some(s)
+            }
             Err(e) => {
                 warnings.push(format!("no σ: {e}"));
                 None
@@ -498,5 +580,118 @@ fn relative_error(s: &mut String, calib: &CalibFile, truth: &CalibFile, a: &str,
             d.rotation().angle().to_degrees(),
             d.translation().norm() * 1e3
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{DVector, Vector2, Vector3, Vector6};
+
+    use super::*;
+    use crate::geometry::camera::{CameraModel, CameraModelKind};
+    use crate::pipeline::rig_graph::{GraphCamera, LineObs};
+
+    /// One pinhole camera (f = 1000 px, 640×480) seeing a planar target at ~1.5 m in five
+    /// views, the model lines `lines` (target frame), 12 points per line with ±0.3 px of
+    /// deterministic noise; solved, with the covariance of its intrinsics.
+    fn solved(lines: &[[Vector3<f64>; 2]]) -> (RigGraph, GraphSolution, crate::solve::Covariance) {
+        let truth = [1000.0, 1000.0, 320.0, 240.0];
+        let cam = CameraModelKind::PinholeNone
+            .build(&truth)
+            .expect("valid pinhole");
+        let mut graph = RigGraph {
+            cameras: vec![GraphCamera {
+                name: "cam".into(),
+                kind: CameraModelKind::PinholeNone,
+                params: DVector::from_vec(vec![1010.0, 990.0, 325.0, 236.0]),
+                fixed: Vec::new(),
+                t_rig_cam: None,
+                extrinsic_fixed: false,
+            }],
+            sigma_px: 0.3,
+            loss: (crate::config::LossKind::Trivial, 1.0),
+            model_lines: lines.to_vec(),
+            ..RigGraph::default()
+        };
+        let mut k = 0u64;
+        for view in 0..5u32 {
+            let a = 0.15 * (view as f64 - 2.0);
+            let pose = SE3::exp(&Vector6::new(
+                0.1 * a,
+                -0.05 * a,
+                1.5 + 0.2 * a,
+                0.3 * a,
+                -0.25 * a + 0.05,
+                0.1 * a,
+            ));
+            graph.target_poses.insert(view, pose);
+            for l in lines {
+                let points = (0..12)
+                    .filter_map(|i| {
+                        let s = i as f64 / 11.0;
+                        let p = pose.act(&(l[0] + (l[1] - l[0]) * s));
+                        k += 1;
+                        let noise = 0.3 * (((k * 7919) % 13) as f64 / 6.0 - 1.0);
+                        cam.project(&p).map(|q| q + Vector2::new(noise, -noise))
+                    })
+                    .collect();
+                graph.lines.push(LineObs {
+                    camera: 0,
+                    view,
+                    model: *l,
+                    points,
+                    sigma_px: None,
+                });
+            }
+        }
+        let solution = graph
+            .solve(&crate::solve::SolverOptions::default())
+            .expect("the synthetic graph solves");
+        graph.adopt(&solution);
+        let (problem, _, _) = graph.problem_at(&solution).expect("rebuilds");
+        let cov = covariance(
+            &problem,
+            &[Key::intrinsics("cam")],
+            &CovarianceOptions::default(),
+        )
+        .expect("full rank");
+        (graph, solution, cov)
+    }
+
+    /// A near-vertical model line through `(x, 0)`, turned by `tilt_deg`.
+    fn vertical(x: f64, tilt_deg: f64) -> [Vector3<f64>; 2] {
+        let d = 0.25 * tilt_deg.to_radians().tan();
+        [
+            Vector3::new(x - d, -0.25, 0.0),
+            Vector3::new(x + d, 0.25, 0.0),
+        ]
+    }
+
+    fn stripes() -> Vec<[Vector3<f64>; 2]> {
+        (0..8)
+            .map(|i| vertical(-0.28 + 0.08 * i as f64, [-0.5, 0.3, -0.2, 0.5][i % 4]))
+            .collect()
+    }
+
+    #[test]
+    fn near_parallel_lines_warn_that_the_intrinsics_are_weak() {
+        let (graph, solution, cov) = solved(&stripes());
+        let w = weak_intrinsics_warnings(&graph, &solution, &cov);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].starts_with("camera `cam`: all observed lines are near-parallel"),
+            "{w:?}"
+        );
+        assert!(w[0].contains("σ fy") && w[0].contains("σ cy"), "{w:?}");
+    }
+
+    #[test]
+    fn crossing_lines_give_no_weak_intrinsics_warning() {
+        let mut lines = stripes();
+        for y in [-0.2, -0.05, 0.1, 0.2] {
+            lines.push([Vector3::new(-0.3, y, 0.0), Vector3::new(0.3, y, 0.0)]);
+        }
+        let (graph, solution, cov) = solved(&lines);
+        assert!(weak_intrinsics_warnings(&graph, &solution, &cov).is_empty());
     }
 }
