@@ -45,7 +45,7 @@ fn demo_rig_stereo_cameras_and_lidar_against_the_truth() {
             s.or_else(|| cam.distortion_sigma.as_ref().and_then(|s| s.get(n)))
                 .expect("σ")
         };
-        // focal: 0.1 % is the target (met: this version 0.04 % in both cameras); k1: 0.005
+        // focal: 0.1 % is the target (met: this version 0.038–0.043 % in both cameras); k1: 0.005
         assert!(
             err("fx").abs() / 1650.0 < 0.001,
             "{name} fx error {}",
