@@ -1241,6 +1241,26 @@ mod tests {
     }
 
     #[test]
+    fn box_among_room_edges_is_matched_correctly() {
+        // 25 room edges sharing three vanishing points: many wrong rotations explain more
+        // detections' directions than the box's own (measured: 13 of 13 views matched, 102 of
+        // 102 pairs right; with 40 frames kept instead of 150, 9 of 13 and 57 of 66, worst
+        // rotation 94° off)
+        let model = box_model();
+        let spec = ViewSpec {
+            spurious_fraction: 0.0,
+            room_lines: 25,
+            ..ViewSpec::default()
+        };
+        let (matched, correct, pairs, rot, trans, attempted) = run(&model, &spec, &true_k(), 16, 5);
+        assert!(attempted >= 10, "{attempted}");
+        assert!(matched + 1 >= attempted, "{matched}/{attempted}");
+        assert!(rate(correct, pairs) >= 0.95, "{correct}/{pairs}");
+        assert!(rot < 1.0, "rotation error {rot}°");
+        assert!(trans < 0.02, "translation error {trans}");
+    }
+
+    #[test]
     fn focal_guess_three_percent_off_still_matches() {
         let model = box_model();
         let guess = k_with_focal(FOCAL_PX * 1.03);

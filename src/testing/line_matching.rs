@@ -32,6 +32,11 @@ pub struct ViewSpec {
     pub noise_px: f64,
     /// Target distance range, metres.
     pub distance_m: [f64; 2],
+    /// Spurious detections that are edges of a room: 3-D segments 0.5–2.5 m long along the
+    /// three axes of one frame turned at random against the target, 2–6 m away, so that they
+    /// share three vanishing points as floor, wall and door edges do (on top of
+    /// `spurious_fraction`'s random segments).
+    pub room_lines: usize,
 }
 
 impl Default for ViewSpec {
@@ -41,6 +46,7 @@ impl Default for ViewSpec {
             occluded_lines: 0,
             noise_px: 0.5,
             distance_m: [1.0, 3.0],
+            room_lines: 0,
         }
     }
 }
@@ -166,6 +172,33 @@ pub fn synthetic_view(model: &TargetModel, spec: &ViewSpec, rng: &mut SplitMix64
         let angle = rng.uniform(0.0, std::f64::consts::PI);
         let len = rng.uniform(30.0, 400.0);
         let q = p + Vector2::new(angle.cos(), angle.sin()) * len;
+        if let Some((p, q)) = clip(p, q) {
+            if (q - p).norm() >= MIN_SEGMENT_PX {
+                all.push((None, p, q));
+            }
+        }
+    }
+    // (no draw without room lines: the other specs keep their random streams)
+    let room = if spec.room_lines > 0 {
+        SO3::from_quaternion(rng.rotation(std::f64::consts::PI))
+    } else {
+        SO3::IDENTITY
+    };
+    let mut tries = 0;
+    let wanted = all.len() + spec.room_lines;
+    while all.len() < wanted && tries < 100 * spec.room_lines {
+        tries += 1;
+        let centre = Vector3::new(
+            rng.uniform(-2.0, 2.0),
+            rng.uniform(-1.5, 1.5),
+            rng.uniform(2.0, 6.0),
+        );
+        let axis = [Vector3::x(), Vector3::y(), Vector3::z()][rng.below(3)];
+        let half = room.act(&axis) * (0.5 * rng.uniform(0.5, 2.5));
+        let (Some(p), Some(q)) = (project(&k, &(centre - half)), project(&k, &(centre + half)))
+        else {
+            continue;
+        };
         if let Some((p, q)) = clip(p, q) {
             if (q - p).norm() >= MIN_SEGMENT_PX {
                 all.push((None, p, q));
