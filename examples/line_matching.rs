@@ -8,8 +8,11 @@
 //! (any orientation, centre within ±8° of the optical axis), visible edges projected, clipped,
 //! shortened to a random 60–100 % of their length, endpoint noise σ = 0.5 px; then
 //! `occluded` visible edges dropped and uniformly random spurious segments (30–400 px) added
-//! until they are the given fraction of all detections. Views showing fewer than 5 edges
-//! are skipped (no match is required there). The matcher gets `K` with the given focal error.
+//! until they are the given fraction of all detections; the `room` rows add that many edges
+//! of a room instead (3-D segments along the axes of one randomly turned frame, 2–6 m away:
+//! they share three vanishing points, as floor, wall and door edges do). Views showing fewer
+//! than 5 edges are skipped (no match is required there). The matcher gets `K` with the given
+//! focal error.
 //!
 //! Columns: views matched; correct-assignment rate (pairs whose model line, projected with the
 //! estimated pose, lies on the true model line's image — up to the target's symmetry);
@@ -112,6 +115,12 @@ fn main() {
         occluded_lines,
         ..ViewSpec::default()
     };
+    // spurious lines that are a room's edges (three shared vanishing points), not random
+    let room = |room_lines| ViewSpec {
+        spurious_fraction: 0.0,
+        room_lines,
+        ..ViewSpec::default()
+    };
     for (name, model, s, focal, seed) in [
         ("box", &boxed, spec(0.0, 0), 0.0, 1),
         ("box", &boxed, spec(0.3, 0), 0.0, 2),
@@ -123,6 +132,8 @@ fn main() {
         ("board 7x5", &board, spec(0.3, 0), 0.0, 8),
         ("board 7x5", &board, spec(0.5, 3), 0.0, 9),
         ("board f+3%", &board, spec(0.3, 0), 0.03, 10),
+        ("box room25", &boxed, room(25), 0.0, 11),
+        ("box room40", &boxed, room(40), 0.03, 12),
     ] {
         row(name, model, &s, focal, seed);
     }
