@@ -74,6 +74,9 @@ pub struct WeakIntrinsics {
     pub directions: Vec<WeakDirection>,
     /// Marginal σ of every pinhole coordinate `[fx, fy, cx, cy]` in its own unit (px).
     pub sigma: [f64; 4],
+    /// The same σ in pixels of image displacement: how far each moves the farthest observed
+    /// point (`σ·ρ/f` for the focal lengths, `σ` for the principal point).
+    pub sigma_shift_px: [f64; 4],
     /// Largest angle (deg) of an observed model line's direction from their principal
     /// direction; `None` without lines.
     pub line_spread_deg: Option<f64>,
@@ -85,7 +88,8 @@ pub struct WeakIntrinsics {
     pub worst_ratio: f64,
 }
 
-const PINHOLE_NAMES: [&str; 4] = ["fx", "fy", "cx", "cy"];
+/// The pinhole coordinates in parameter order.
+pub const PINHOLE_NAMES: [&str; 4] = ["fx", "fy", "cx", "cy"];
 
 impl WeakIntrinsics {
     /// The names of the weak coordinates, in the order `fx, fy, cx, cy`.
@@ -98,6 +102,17 @@ impl WeakIntrinsics {
                     .any(|d| d.components.iter().any(|(c, _)| c == n))
             })
             .collect()
+    }
+
+    /// "all observed lines are near-parallel (3-D directions within 0.5°): " when they are,
+    /// else empty: the cause that starts a warning.
+    pub fn cause(&self) -> String {
+        match self.line_spread_deg {
+            Some(s) if s <= self.parallel_deg => {
+                format!("all observed lines are near-parallel (3-D directions within {s:.1}°): ")
+            }
+            _ => String::new(),
+        }
     }
 
     /// One warning line, or `None` when no direction is weak, e.g. "all observed lines are
@@ -122,12 +137,7 @@ impl WeakIntrinsics {
             format!("σ {n} = {:.3} px", self.sigma[i])
         };
         let sigmas: Vec<String> = names.iter().map(|n| sig(n)).collect();
-        let cause = match self.line_spread_deg {
-            Some(s) if s <= self.parallel_deg => {
-                format!("all observed lines are near-parallel (3-D directions within {s:.1}°): ")
-            }
-            _ => String::new(),
-        };
+        let cause = self.cause();
         let strongest: Vec<&str> = PINHOLE_NAMES
             .into_iter()
             .filter(|n| !names.contains(n))
@@ -235,6 +245,7 @@ pub fn weak_intrinsics<'a>(
     Some(WeakIntrinsics {
         directions,
         sigma,
+        sigma_shift_px: std::array::from_fn(|i| sigma[i] * scale[i]),
         line_spread_deg: line_direction_spread_deg(lines),
         parallel_deg: options.parallel_deg,
         worst_ratio,

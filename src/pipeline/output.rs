@@ -111,7 +111,7 @@ fn weak_intrinsics_warnings(
     solution: &GraphSolution,
     cov: &crate::solve::Covariance,
 ) -> Vec<String> {
-    use crate::init::weak_intrinsics::{WeakIntrinsicsOptions, weak_intrinsics};
+    use crate::init::weak_intrinsics::{PINHOLE_NAMES, WeakIntrinsicsOptions, weak_intrinsics};
     let mut out = Vec::new();
     for (ci, c) in graph.cameras.iter().enumerate() {
         let Some(block) = cov.block(&Key::intrinsics(&c.name)) else {
@@ -144,26 +144,12 @@ fn weak_intrinsics_warnings(
             continue;
         }
         // all four weak alike (the relative test above sees nothing): in absolute terms
-        let (mut rx, mut ry) = (0.0f64, 0.0f64);
-        for p in kept.iter().flat_map(|o| o.points.iter()) {
-            rx = rx.max((p.x - c.params[2]).abs());
-            ry = ry.max((p.y - c.params[3]).abs());
-        }
-        let shift = [rx / c.params[0], ry / c.params[1], 1.0, 1.0];
-        let names = ["fx", "fy", "cx", "cy"];
         let weak_abs: Vec<String> = (0..4)
-            .filter(|&i| weak.sigma[i] * shift[i] > WEAK_INTRINSICS_PX)
-            .map(|i| format!("σ {} = {:.3} px", names[i], weak.sigma[i]))
+            .filter(|&i| weak.sigma_shift_px[i] > WEAK_INTRINSICS_PX)
+            .map(|i| format!("σ {} = {:.3} px", PINHOLE_NAMES[i], weak.sigma[i]))
             .collect();
         if !weak_abs.is_empty() {
-            let cause = match weak.line_spread_deg {
-                Some(s) if s <= weak.parallel_deg => {
-                    format!(
-                        "all observed lines are near-parallel (3-D directions within {s:.1}°): "
-                    )
-                }
-                _ => String::new(),
-            };
+            let cause = weak.cause();
             out.push(format!(
                 "camera `{}`: {cause}its lines leave the intrinsics weakly observed ({}; more \
                  than {WEAK_INTRINSICS_PX} px of image displacement): show it lines in more \
