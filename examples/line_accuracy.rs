@@ -20,14 +20,13 @@ use common::{Noise, dense_evk4_scene, evk4_scene, generate, score};
 use rigcal::events::window::Window;
 use rigcal::events::{LineParams, detect_lines};
 
-fn synthetic(level: f64) {
-    let scene = evk4_scene();
-    let params = LineParams::for_sensor(1280, 720);
+/// One row: `scene` over 10 seeds at `level` × the default noise.
+fn synthetic(label: &str, scene: &[common::MovingPolygon], level: f64, params: &LineParams) {
     let (mut edges, mut matched, mut det, mut correct, mut s2, mut worst_ang, mut n_rms) =
         (0, 0, 0, 0, 0.0, 0f64, 0);
     for seed in 0..10u64 {
         let chunk = generate(
-            &scene,
+            scene,
             1280,
             720,
             0.05,
@@ -40,7 +39,7 @@ fn synthetic(level: f64) {
             t_start_ns: 0,
             t_end_ns: 50_000_000,
         };
-        let out = detect_lines(&chunk, &w, 0, &params).expect("detect");
+        let out = detect_lines(&chunk, &w, 0, params).expect("detect");
         let lines: Vec<_> = out
             .lines
             .iter()
@@ -66,7 +65,7 @@ fn synthetic(level: f64) {
         worst_ang = worst_ang.max(s.max_angle_deg);
     }
     println!(
-        "{:>5.0}x | {:>6.1} % | {:>9.1} % | {:>9.4} | {:>9.4} | {:>10}",
+        "{label:>26} | {:>5.0}x | {:>6.1} % | {:>9.1} % | {:>9.4} | {:>9.4} | {:>10}",
         level,
         100.0 * matched as f64 / edges as f64,
         100.0 * correct as f64 / det.max(1) as f64,
@@ -88,10 +87,30 @@ fn thread_cpu_ns() -> Option<u64> {
 }
 
 fn main() {
-    println!("Synthetic EVK4, 50 ms windows, 7 edges of 300–400 px, 10 seeds");
-    println!(" noise | recall   | precision   | RMS px    | max angle° | extra lines");
+    println!(
+        "Synthetic EVK4, 50 ms windows, 10 seeds: 7 edges of 300–400 px (≈ 100 k events), and the \
+         dense scene of 48 edges of 100–150 px (≈ 580 k events) with and without thinning"
+    );
+    println!(
+        "{:>26} | noise | recall   | precision   | RMS px    | max angle° | extra lines",
+        "scene"
+    );
+    let params = LineParams::for_sensor(1280, 720);
+    let unthinned = LineParams {
+        segmentation_max_events: 0,
+        ..params.clone()
+    };
     for level in [1.0, 3.0] {
-        synthetic(level);
+        synthetic("7 edges", &evk4_scene(), level, &params);
+    }
+    for level in [1.0, 3.0] {
+        synthetic(
+            "dense, thinned (default)",
+            &dense_evk4_scene(),
+            level,
+            &params,
+        );
+        synthetic("dense, not thinned", &dense_evk4_scene(), level, &unthinned);
     }
     println!();
     println!(

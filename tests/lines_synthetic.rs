@@ -57,3 +57,80 @@ fn triple_noise_degrades_gracefully() {
     assert!(s.rms_px <= 0.5, "rms {} px", s.rms_px);
     assert!(s.max_angle_deg <= 0.4, "angle {}°", s.max_angle_deg);
 }
+
+/// Lines at mid-window of `chunk` (50 ms from 0) scored against `scene`'s edges ≥ 50 px.
+fn score_window(
+    chunk: &rigcal::sources::EventChunk,
+    scene: &[common::MovingPolygon],
+    params: &LineParams,
+) -> common::Score {
+    let w = Window {
+        range: 0..chunk.len(),
+        t_start_ns: 0,
+        t_end_ns: 50_000_000,
+    };
+    let out = detect_lines(chunk, &w, 0, params).unwrap();
+    let lines: Vec<_> = out
+        .lines
+        .iter()
+        .map(|l| {
+            let m0 = l.start.midpoint();
+            let m1 = l.end.midpoint();
+            (
+                l.plane.line_at(25_000_000).unwrap(),
+                [(m0[0] + m1[0]) / 2.0, (m0[1] + m1[1]) / 2.0],
+            )
+        })
+        .collect();
+    let edges: Vec<_> = scene.iter().flat_map(|p| p.edges_at(0.025)).collect();
+    score(&lines, &edges, 50.0)
+}
+
+#[test]
+fn a_dense_window_is_segmented_on_a_sample_without_losing_accuracy() {
+    let scene = common::dense_evk4_scene();
+    let chunk = generate(&scene, 1280, 720, 0.05, 0, Noise::default_level(), 3);
+    let thinned = LineParams::for_sensor(1280, 720);
+    assert!(
+        chunk.len() > 2 * thinned.segmentation_max_events,
+        "{} events: the window must be thinned (stride ≥ 3)",
+        chunk.len()
+    );
+    let full = LineParams {
+        segmentation_max_events: 0,
+        ..thinned.clone()
+    };
+    let (a, b) = (
+        score_window(&chunk, &scene, &thinned),
+        score_window(&chunk, &scene, &full),
+    );
+    eprintln!("thinned {a:?}\nfull    {b:?}");
+    assert_eq!(a.true_edges, 48);
+    for s in [&a, &b] {
+        assert_eq!(s.matched_edges, s.true_edges, "{s:?}");
+        assert_eq!(s.correct_detections, s.detections, "{s:?}");
+        assert!(s.rms_px <= 0.03, "{s:?}");
+        assert!(s.max_angle_deg <= 0.1, "{s:?}");
+    }
+    // The fit reads every event either way: the thinned lines are as accurate.
+    assert!(a.rms_px <= 1.25 * b.rms_px + 0.002, "{a:?} vs {b:?}");
+}
+
+#[test]
+fn corner_tracks_are_not_lines() {
+    // The corners of the dense scene's fast rectangles sweep long straight bands of events: long
+    // over the window, a point at every instant. At 3x noise some of them become planes; the
+    // instant-length check drops them. Measured over these 6 seeds: 5 spurious lines with it,
+    // 19 without.
+    let scene = common::dense_evk4_scene();
+    let params = LineParams::for_sensor(1280, 720);
+    let mut spurious = 0;
+    for seed in 100..106 {
+        let noise = Noise::default_level().scaled(3.0);
+        let chunk = generate(&scene, 1280, 720, 0.05, 0, noise, seed);
+        let s = score_window(&chunk, &scene, &params);
+        assert_eq!(s.matched_edges, 48, "seed {seed}: {s:?}");
+        spurious += s.detections - s.correct_detections;
+    }
+    assert!(spurious <= 8, "{spurious} spurious lines in 6 windows");
+}

@@ -14,6 +14,9 @@ use serde::{Deserialize, Serialize};
 
 use super::span::Spanned;
 
+/// Default of `segmentation_max_events` (and of `LineParams::segmentation_max_events`).
+pub const DEFAULT_SEGMENTATION_MAX_EVENTS: usize = 200_000;
+
 /// `line_detection = { … }` of an event camera. Every key is optional.
 #[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -27,6 +30,11 @@ pub struct EventLineDetection {
     /// Neighbours per event for the normal estimate and region growing (3..=128); the method
     /// suggests 20–50 (more robust, slower). Default 16.
     pub k_neighbours: Option<Spanned<u32>>,
+    /// Windows with more events than this are segmented (neighbours, normals, region growing)
+    /// on every `s`-th event, `s = ⌈events / segmentation_max_events⌉`; the line fits still
+    /// use every event. About 2× faster on a 500 k-event window at the same accuracy.
+    /// 0 segments every event. Default 200000.
+    pub segmentation_max_events: Option<Spanned<u32>>,
     /// Thickness tolerance of a spatio-temporal plane, pixels of the scaled cloud (> 0).
     /// Default 1.5.
     pub plane_thickness_px: Option<Spanned<f64>>,
@@ -51,6 +59,12 @@ impl EventLineDetection {
     /// `k_neighbours`, default 16.
     pub fn k_neighbours(&self) -> u32 {
         self.k_neighbours.as_ref().map_or(16, |v| **v)
+    }
+    /// `segmentation_max_events`, default 200 000 (0 = no thinning).
+    pub fn segmentation_max_events(&self) -> usize {
+        self.segmentation_max_events
+            .as_ref()
+            .map_or(DEFAULT_SEGMENTATION_MAX_EVENTS, |v| **v as usize)
     }
     /// `plane_thickness_px`, default 1.5.
     pub fn plane_thickness_px(&self) -> f64 {

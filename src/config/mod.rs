@@ -46,7 +46,7 @@ pub use data_files::{ResolvedData, check_data_files};
 pub use diagnostic::{Diagnostic, DiagnosticJson, Diagnostics, Related};
 pub use guess::{CameraGuess, ExtrinsicGuess};
 pub use lidar::Lidar;
-pub use line_detection::{EventLineDetection, ImageLineDetection};
+pub use line_detection::{DEFAULT_SEGMENTATION_MAX_EVENTS, EventLineDetection, ImageLineDetection};
 pub use load::{LoadError, LoadedRig, MAX_RIG_FILE_BYTES, load, load_str};
 pub use output::{ExportFormat, OutputOptions};
 pub use pair::{LidarCameraPair, StereoPair};

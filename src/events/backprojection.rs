@@ -29,6 +29,11 @@ pub struct LineFit {
     pub end: ImageLine,
     /// Which input points were kept as inliers.
     pub inliers: Vec<bool>,
+    /// Length of the support at one instant (pixels): `√12 · std` of the inliers' coordinate
+    /// along the line after removing its linear trend in time — an edge sliding along itself
+    /// keeps its length, while the track of a moving point (a corner, a blob) that merely
+    /// sweeps a line over the window has almost none.
+    pub instant_length_px: f64,
 }
 
 /// The moving line `a·x + b·y + c₀ + c₁·z = 0` (`a² + b² = 1`, `z = c_z·(t − t_ref)`).
@@ -127,6 +132,31 @@ impl RobustFit {
     /// motion leaves it unchanged, so it is the same at every time.
     fn along(&self, q: &[f64; 3]) -> f64 {
         -self.ml.b * q[0] + self.ml.a * q[1]
+    }
+
+    /// See [`LineFit::instant_length_px`]: `√12 ·` the residual std of the along-line
+    /// coordinate regressed on `z` (the length of a uniform support).
+    fn instant_length(&self) -> f64 {
+        let n = self.pts.len() as f64;
+        if n < 2.0 {
+            return 0.0;
+        }
+        let (mut ma, mut mz) = (0.0, 0.0);
+        for q in &self.pts {
+            ma += self.along(q);
+            mz += q[2];
+        }
+        ma /= n;
+        mz /= n;
+        let (mut saa, mut saz, mut szz) = (0.0, 0.0, 0.0);
+        for q in &self.pts {
+            let (a, z) = (self.along(q) - ma, q[2] - mz);
+            saa += a * a;
+            saz += a * z;
+            szz += z * z;
+        }
+        let trend = if szz > 0.0 { saz * saz / szz } else { 0.0 };
+        (12.0 * ((saa - trend) / n).max(0.0)).sqrt()
     }
 
     /// `[min, max]` of [`RobustFit::along`] over the points `sel` keeps, trimmed by 0.5 % at
@@ -249,11 +279,13 @@ pub fn fit_line(
         t_end_ns,
         fit.extent(|q| q[2] >= z_mid)?,
     )?;
+    let instant_length_px = fit.instant_length();
     Some(LineFit {
         plane: fit.plane,
         start,
         end,
         inliers: fit.inliers,
+        instant_length_px,
     })
 }
 

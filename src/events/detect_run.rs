@@ -184,6 +184,7 @@ impl LineParams {
         // The accessors carry the documented defaults, equal to `for_sensor`'s (tested).
         p.time_scale_px_per_s = opts.c_z_px_per_s();
         p.k_neighbours = opts.k_neighbours() as usize;
+        p.segmentation_max_events = opts.segmentation_max_events();
         p.thickness_px = opts.plane_thickness_px();
         p.min_length_px = opts.min_length_px(width, height);
         let r = opts.denoise_radius_px();
@@ -608,12 +609,14 @@ mod tests {
         let opts = EventLineDetection {
             c_z_px_per_s: Some(Spanned::new(0..0, 4000.0)),
             k_neighbours: Some(Spanned::new(0..0, 24)),
+            segmentation_max_events: Some(Spanned::new(0..0, 0)),
             denoise_radius_px: Some(Spanned::new(0..0, 7.0)),
             ..Default::default()
         };
         let p = LineParams::from_rig(1280, 720, &opts);
         assert_eq!(p.time_scale_px_per_s, Some(4000.0));
         assert_eq!(p.k_neighbours, 24);
+        assert_eq!(p.segmentation_max_events, 0);
         assert_eq!(p.denoise.as_ref().map(|d| d.radius_px), Some(7.0));
         assert!(p.neighbour_radius_px >= 7.0 && p.validate().is_ok());
         assert_eq!(p.min_length_px, none.min_length_px);

@@ -9,12 +9,14 @@ use rayon::prelude::*;
 use crate::events::backprojection::fit_line;
 use crate::events::cloud::SpacetimeCloud;
 use crate::events::detected_line::{DetectedLine, SupportEvent, WindowLines, WindowOutcome};
+use crate::events::grid_knn::GridKnn;
 use crate::events::hot_pixels::PixelCounts;
 use crate::events::line_merging::{Candidate, drop_shadows, merge_fragments};
 use crate::events::normals::local_planes;
 use crate::events::plane_frame::split_at_gaps;
 use crate::events::segmentation::segment_planes;
 use crate::events::support_growth::{GrowthContext, grow_support};
+use crate::events::thinning::ThinnedCloud;
 use crate::events::time_scale::median_normal_speed;
 use crate::events::window::{Window, check_chunk, split_windows};
 use crate::events::{LineError, LineParams, Windowing};
@@ -116,12 +118,21 @@ pub fn detect_lines(
     out.time_scale_px_per_s = cz;
     let cloud = SpacetimeCloud::new(xs, ys, ts, keep.iter().copied(), t_ref, cz);
 
-    // B: normals, segmentation.
+    // B: normals, segmentation; on a sample of a dense window (see events::thinning).
+    let thinned = ThinnedCloud::of(&cloud.points, params.segmentation_max_events);
+    let (seg_points, denoise, min_members) = match &thinned {
+        Some(t) => (
+            &t.points,
+            params.denoise.as_ref().map(|d| t.denoise(d)),
+            t.scaled_count(params.min_support),
+        ),
+        None => (&cloud.points, params.denoise.clone(), params.min_support),
+    };
     let Some(lp) = local_planes(
-        &cloud.points,
+        seg_points,
         params.k_neighbours,
         params.neighbour_radius_px,
-        params.denoise.as_ref(),
+        denoise.as_ref(),
     ) else {
         out.outcome = WindowOutcome::DegenerateSupport {
             distinct_pixels: distinct,
@@ -129,7 +140,26 @@ pub fn detect_lines(
         return Ok(out);
     };
     out.noise_events = lp.noise.iter().filter(|&&n| n).count();
-    let regions = segment_planes(&cloud.points, &lp, params, params.min_support);
+    let regions = segment_planes(seg_points, &lp, params, min_members);
+    let (regions, grid) = match &thinned {
+        Some(t) => {
+            let regions = t.carry_back(
+                &regions,
+                &lp.grid,
+                &cloud.points,
+                params.thickness_px as f32,
+                params.min_support,
+            );
+            let Some(grid) = GridKnn::new(&cloud.points) else {
+                out.outcome = WindowOutcome::DegenerateSupport {
+                    distinct_pixels: distinct,
+                };
+                return Ok(out);
+            };
+            (regions, grid)
+        }
+        None => (regions, lp.grid),
+    };
 
     // C + D: plane frame, split collinear pieces, back-project; then merge fragments.
     let mut cands: Vec<Candidate> = Vec::new();
@@ -179,7 +209,7 @@ pub fn detect_lines(
     let zs_of = |t: i64| (t - t_ref) as f64 * cz * 1e-9;
     let ctx = GrowthContext {
         points: &cloud.points,
-        grid: &lp.grid,
+        grid: &grid,
         event_of: &event_of,
         z_range: [zs_of(window.t_start_ns), zs_of(window.t_end_ns)],
         size: [params.width, params.height],
@@ -203,7 +233,12 @@ pub fn detect_lines(
         c.events.sort_unstable();
         let f = &c.fit;
         let length = f.start.length().max(f.end.length());
-        if f.plane.rms > params.max_rms_px || length < params.min_length_px {
+        // Too rough, too short, or only swept out by a moving point (a corner's track: long
+        // over the window but short at every instant, see `LineFit::instant_length_px`).
+        if f.plane.rms > params.max_rms_px
+            || length < params.min_length_px
+            || f.instant_length_px < params.min_length_px
+        {
             continue;
         }
         let support = c

@@ -38,6 +38,7 @@ pub mod plane_frame;
 pub mod raster;
 pub mod segmentation;
 pub mod support_growth;
+pub mod thinning;
 pub mod time_scale;
 pub mod tracking;
 pub mod window;

@@ -63,6 +63,11 @@ pub struct LineParams {
     pub hot_pixel_min_events: u32,
     /// Radius outlier removal; `None` disables it. Default `Some(DenoiseParams::default())`.
     pub denoise: Option<DenoiseParams>,
+    /// Windows with more events than this (after hot-pixel removal) are segmented (k-NN,
+    /// normals, region growing) on every `s`-th event, `s = ⌈n / segmentation_max_events⌉`;
+    /// the line fits still use every event (see `events::thinning`). 0 disables thinning.
+    /// Default 200 000.
+    pub segmentation_max_events: usize,
     /// `k` of the k-nearest-neighbour search for normals and region growing. Default 16
     /// (the seed's 20–50 is more robust and slower; 16 keeps 1 M events/s).
     pub k_neighbours: usize,
@@ -115,6 +120,7 @@ impl LineParams {
             hot_pixel_factor: 20.0,
             hot_pixel_min_events: 16,
             denoise: Some(DenoiseParams::default()),
+            segmentation_max_events: crate::config::DEFAULT_SEGMENTATION_MAX_EVENTS,
             k_neighbours: 16,
             neighbour_radius_px: 5.0,
             max_normal_angle_deg: 20.0,
