@@ -117,7 +117,9 @@ fn main() {
         "Simulator (rigcal::sim): EVK4 + radtan lens, box target, 50 ms windows every 0.1 s \
          over 0.3-1.7 s; undistorted lines vs pinhole-projected box edges at mid-window"
     );
-    println!(" noise | recall (edges >= 50 px) | precision | RMS px | max angle°");
+    println!(
+        " noise | recall (edges >= 50 px) | precision | RMS px | max angle° | max angle° (detections >= 50 px)"
+    );
     let sim = common::sim_lines::setup();
     for level in [1.0, 3.0] {
         let mut total = common::sim_lines::SimScore::default();
@@ -133,7 +135,7 @@ fn main() {
             ));
         }
         println!(
-            " {level:>4}x | {:>3}/{:<3} = {:.3}       | {:>3}/{:<3} = {:.3} | {:.3}  | {:.3}",
+            " {level:>4}x | {:>3}/{:<3} = {:.3}       | {:>3}/{:<3} = {:.3} | {:.3}  | {:.3}      | {:.3}",
             total.matched_edges,
             total.edges,
             total.recall(),
@@ -141,7 +143,8 @@ fn main() {
             total.detections,
             total.precision(),
             total.rms_px(),
-            total.worst_angle_deg
+            total.worst_angle_deg,
+            total.worst_angle_long_deg
         );
     }
     println!();

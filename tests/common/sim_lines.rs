@@ -178,6 +178,9 @@ pub struct SimScore {
     pub n_d2: usize,
     /// Largest angle error of a matched detection, degrees.
     pub worst_angle_deg: f64,
+    /// The same over detections at least `min_len` px long themselves (a short fragment of a
+    /// long edge has a shorter lever arm).
+    pub worst_angle_long_deg: f64,
 }
 
 impl SimScore {
@@ -198,6 +201,7 @@ impl SimScore {
         self.sum_d2 += o.sum_d2;
         self.n_d2 += o.n_d2;
         self.worst_angle_deg = self.worst_angle_deg.max(o.worst_angle_deg);
+        self.worst_angle_long_deg = self.worst_angle_long_deg.max(o.worst_angle_long_deg);
     }
 }
 
@@ -283,6 +287,9 @@ pub fn score_window(
                     );
                 }
                 sc.worst_angle_deg = sc.worst_angle_deg.max(ang);
+                if d.length() >= min_len {
+                    sc.worst_angle_long_deg = sc.worst_angle_long_deg.max(ang);
+                }
                 let tl = t.line();
                 for j in 0..=10 {
                     let f = j as f64 / 10.0;
