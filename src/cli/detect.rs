@@ -85,6 +85,18 @@ pub fn run(args: &DetectArgs) -> ExitCode {
                 s.events_per_second() * 1e-6,
                 s.out_dir.display()
             ));
+            let short = s
+                .windows
+                .iter()
+                .filter(|w| w.outcome == "ShortLived")
+                .count();
+            if short > 0 {
+                out(&format!(
+                    "note: in {short} window(s) every line was seen in that window only and tracking \
+                     dropped it as spurious (a line must show in 2 consecutive windows); for a \
+                     recording this short, use shorter windows (`line_detection.window_ms`)\n"
+                ));
+            }
             ExitCode::SUCCESS
         }
         Err(e) => {

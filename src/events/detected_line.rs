@@ -139,6 +139,13 @@ pub enum WindowOutcome {
     },
     /// Events were searched but no plane became a line passing the checks.
     NoLines,
+    /// Lines were found, but tracking dropped all of them: each was seen in fewer windows than
+    /// the tracker's `min_windows` (a line seen once is taken for a spurious one). A recording
+    /// that fits in one window needs shorter windows.
+    ShortLived {
+        /// Lines found in this window and dropped.
+        dropped: usize,
+    },
 }
 
 /// The lines of one window.

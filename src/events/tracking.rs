@@ -9,7 +9,7 @@
 //! Tracks seen in fewer than `min_windows` windows are spurious: their lines are removed and
 //! the remaining lines of each window renumbered.
 
-use crate::events::detected_line::{DetectedLine, WindowLines};
+use crate::events::detected_line::{DetectedLine, WindowLines, WindowOutcome};
 
 /// Tracking parameters.
 #[derive(Clone, Debug, PartialEq)]
@@ -132,6 +132,7 @@ pub fn track_lines(windows: &mut [WindowLines], params: &TrackingParams) -> Vec<
     let mut tracks: Vec<Track> = Vec::new();
     for (k, (w, row)) in windows.iter_mut().zip(&ids).enumerate() {
         let lines = std::mem::take(&mut w.lines);
+        let found = lines.len();
         for (l, &id) in lines.into_iter().zip(row) {
             if count[id as usize] < params.min_windows {
                 continue;
@@ -149,6 +150,9 @@ pub fn track_lines(windows: &mut [WindowLines], params: &TrackingParams) -> Vec<
             tracks[tid as usize].members.push((k, l.index));
             w.lines.push(l);
         }
+        if found > 0 && w.lines.is_empty() {
+            w.outcome = WindowOutcome::ShortLived { dropped: found };
+        }
     }
     tracks
 }
@@ -156,7 +160,7 @@ pub fn track_lines(windows: &mut [WindowLines], params: &TrackingParams) -> Vec<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::events::detected_line::{ImageLine, SpacetimePlane, WindowOutcome};
+    use crate::events::detected_line::{ImageLine, SpacetimePlane};
 
     /// A vertical line x = x0 + v·t (t in s from 0), as seen in window [t0, t1] (ns).
     fn line(x0: f64, v: f64, t0: i64, t1: i64) -> DetectedLine {
@@ -257,5 +261,29 @@ mod tests {
         };
         let tracks = track_lines(&mut ws, &p);
         assert_eq!(tracks.len(), 2);
+    }
+
+    #[test]
+    fn a_window_whose_lines_are_all_dropped_says_so() {
+        // One window only (a recording shorter than a window): every line is seen once.
+        let mut ws = vec![
+            window(
+                0,
+                vec![
+                    line(50.0, 200.0, 0, 10_000_000),
+                    line(120.0, 0.0, 0, 10_000_000),
+                ],
+            ),
+            window(1, vec![]),
+        ];
+        ws[1].outcome = WindowOutcome::NoLines;
+        let tracks = track_lines(&mut ws, &TrackingParams::default());
+        assert!(tracks.is_empty());
+        assert_eq!(ws[0].outcome, WindowOutcome::ShortLived { dropped: 2 });
+        assert_eq!(
+            ws[1].outcome,
+            WindowOutcome::NoLines,
+            "nothing was dropped there"
+        );
     }
 }
