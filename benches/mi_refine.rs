@@ -6,7 +6,21 @@
 //! - `refine_from_2deg_5cm`: the coarse-to-fine ascent of `refine_mi` from a start 2° and 5 cm
 //!   off, after `restricted_to_view` (the whole refinement, blurring included).
 //!
-//! Run: `CARGO_TARGET_DIR=/work/wt/release-target cargo bench --bench mi_refine`.
+//! Run: `CARGO_TARGET_DIR=/work/tgt-mi cargo bench --bench mi_refine`.
+//!
+//! Measured 2026-12-18 on the 2-core machine while another engineer's job kept both cores
+//! busy (load average 3.4–3.6; the figures move by ±20 % with that load): before the
+//! per-chunk monomorphised loop (commit c209019) `evaluate_with_derivatives` 155 ms and
+//! `refine_from_2deg_5cm` 6.79 s [6.64, 6.93]; after it 108 ms and 4.97 s [4.32, 5.50]
+//! (4.06 s in a run at load ≈ 3). One `refine_mi` alone timed 2.67 s in a quieter moment
+//! (`cargo run --release --example mi_bench_check`). Not yet under issue 8's 2 s.
+//!
+//! The refinement from this start does not converge: its first three levels stop at the
+//! 50-iteration cap, and it ends 7.2° and 0.90 m from the truth (the blurred levels score the
+//! start above the truth). The end pose is therefore sensitive to rounding — summing the
+//! histogram in another order (≈ 1e-16 in MI) moved it by 0.003° and 0.44 mm — so the
+//! speed-ups so far change no bit of the result (`examples/mi_bench_check` compares the end
+//! pose with a saved one).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rigcal::geometry::SE3;

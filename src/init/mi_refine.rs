@@ -4,6 +4,7 @@
 //! and optional multi-start around a guess. Bounded: every level has an iteration limit.
 
 use nalgebra::{Matrix6, Vector6};
+use rayon::prelude::*;
 
 use crate::geometry::SE3;
 use crate::graph::factors::mutual_information::{MiError, MiScene, MutualInformation};
@@ -62,6 +63,8 @@ pub struct MiLevel {
     pub mi_end: f64,
     /// Accepted steps.
     pub iterations: usize,
+    /// Evaluations of the objective (accepted and rejected steps, and the start).
+    pub evaluations: usize,
 }
 
 /// The refined pose.
@@ -119,9 +122,10 @@ pub fn level_objective(
     };
     MutualInformation {
         camera: objective.camera,
+        // One scene per work item (blur and subsampling are per scene): deterministic.
         scenes: objective
             .scenes
-            .iter()
+            .par_iter()
             .map(|s| MiScene {
                 points: s.points.iter().step_by(stride).copied().collect(),
                 intensities: s.intensities.iter().step_by(stride).copied().collect(),
@@ -183,6 +187,7 @@ fn ascend(
     MiError,
 > {
     let mut eval = objective.evaluate(&pose, true)?;
+    let mut evaluations = 1;
     let mi_start = eval.mi;
     let mut lambda = 1e-3;
     let mut iterations = 0;
@@ -208,6 +213,7 @@ fn ascend(
             continue;
         };
         let candidate = pose.compose(&SE3::exp(&step));
+        evaluations += 1;
         match objective.evaluate(&candidate, true) {
             Ok(e) if e.mi > eval.mi => {
                 let gain = e.mi - eval.mi;
@@ -237,6 +243,7 @@ fn ascend(
         mi_start,
         mi_end: eval.mi,
         iterations,
+        evaluations,
     };
     Ok((pose, record, eval))
 }

@@ -42,7 +42,9 @@ impl GrayImage {
         if !(u >= 0.0 && v >= 0.0) || self.width < 2 || self.height < 2 {
             return None;
         }
-        let (x0, y0) = (u.floor() as usize, v.floor() as usize);
+        // `u, v ≥ 0`: truncation is `floor` (and saturates alike for +∞), without the libm
+        // call that `f64::floor` is on baseline x86-64.
+        let (x0, y0) = (u as usize, v as usize);
         let (x0, y0) = (x0.min(self.width - 2), y0.min(self.height - 2));
         let (fx, fy) = (u - x0 as f64, v - y0 as f64);
         if fx > 1.0 || fy > 1.0 {
@@ -76,27 +78,35 @@ impl GrayImage {
             .collect();
         let norm: f32 = kernel.iter().sum();
         let kernel: Vec<f32> = kernel.iter().map(|k| k / norm).collect();
-        let (w, h) = (self.width as isize, self.height as isize);
+        // Per output pixel the taps are summed in kernel order from 0, clamped at the edges;
+        // the loops below are arranged for speed (no clamping inside the image, rows of
+        // accumulators for the vertical pass) without changing that order.
+        let (w, h) = (self.width, self.height);
+        let r = radius as usize;
         let mut tmp = vec![0.0f32; self.data.len()];
-        for y in 0..h {
-            for x in 0..w {
+        for (src, dst) in self.data.chunks_exact(w).zip(tmp.chunks_exact_mut(w)) {
+            for (x, d) in dst.iter_mut().enumerate() {
                 let mut acc = 0.0;
-                for (k, &kv) in kernel.iter().enumerate() {
-                    let xx = (x + k as isize - radius).clamp(0, w - 1);
-                    acc += kv * self.data[(y * w + xx) as usize];
+                if x >= r && x + r < w {
+                    for (kv, v) in kernel.iter().zip(&src[x - r..=x + r]) {
+                        acc += kv * v;
+                    }
+                } else {
+                    for (k, &kv) in kernel.iter().enumerate() {
+                        let xx = (x as isize + k as isize - radius).clamp(0, w as isize - 1);
+                        acc += kv * src[xx as usize];
+                    }
                 }
-                tmp[(y * w + x) as usize] = acc;
+                *d = acc;
             }
         }
         let mut out = vec![0.0f32; self.data.len()];
-        for y in 0..h {
-            for x in 0..w {
-                let mut acc = 0.0;
-                for (k, &kv) in kernel.iter().enumerate() {
-                    let yy = (y + k as isize - radius).clamp(0, h - 1);
-                    acc += kv * tmp[(yy * w + x) as usize];
+        for (y, dst) in out.chunks_exact_mut(w).enumerate() {
+            for (k, &kv) in kernel.iter().enumerate() {
+                let yy = (y as isize + k as isize - radius).clamp(0, h as isize - 1) as usize;
+                for (d, v) in dst.iter_mut().zip(&tmp[yy * w..(yy + 1) * w]) {
+                    *d += kv * v;
                 }
-                out[(y * w + x) as usize] = acc;
             }
         }
         GrayImage {
@@ -121,24 +131,37 @@ impl GrayImage {
     }
 
     /// One running-sum box filter of half-width `r` along rows (`horizontal`) or columns.
+    /// Each line's sum starts from its first `2r + 1` samples (edges clamped) and runs along
+    /// it; the vertical pass runs the sums of all columns side by side, row after row (the
+    /// same operations per column, in the same order, read row by row).
     fn box_pass(&self, r: usize, horizontal: bool) -> GrayImage {
         let (w, h) = (self.width, self.height);
-        let (lines, len) = if horizontal { (h, w) } else { (w, h) };
-        let idx = |line: usize, i: usize| {
-            if horizontal {
-                line * w + i
-            } else {
-                i * w + line
-            }
-        };
         let mut out = vec![0.0f32; self.data.len()];
         let norm = 1.0 / (2 * r + 1) as f64;
-        for line in 0..lines {
-            let at = |i: isize| self.data[idx(line, i.clamp(0, len as isize - 1) as usize)] as f64;
-            let mut acc: f64 = (-(r as isize)..=r as isize).map(at).sum();
-            for i in 0..len {
-                out[idx(line, i)] = (acc * norm) as f32;
-                acc += at(i as isize + r as isize + 1) - at(i as isize - r as isize);
+        let ri = r as isize;
+        if horizontal {
+            for (src, dst) in self.data.chunks_exact(w).zip(out.chunks_exact_mut(w)) {
+                let at = |i: isize| src[i.clamp(0, w as isize - 1) as usize] as f64;
+                let mut acc: f64 = (-ri..=ri).map(at).sum();
+                for (i, d) in dst.iter_mut().enumerate() {
+                    *d = (acc * norm) as f32;
+                    acc += at(i as isize + ri + 1) - at(i as isize - ri);
+                }
+            }
+        } else if w > 0 && h > 0 {
+            let row = |i: isize| {
+                let y = i.clamp(0, h as isize - 1) as usize;
+                &self.data[y * w..(y + 1) * w]
+            };
+            let mut acc: Vec<f64> = (0..w)
+                .map(|x| (-ri..=ri).map(|i| row(i)[x] as f64).sum())
+                .collect();
+            for (i, dst) in out.chunks_exact_mut(w).enumerate() {
+                let (add, sub) = (row(i as isize + ri + 1), row(i as isize - ri));
+                for (((d, a), p), m) in dst.iter_mut().zip(&mut acc).zip(add).zip(sub) {
+                    *d = (*a * norm) as f32;
+                    *a += *p as f64 - *m as f64;
+                }
             }
         }
         GrayImage {
@@ -272,6 +295,93 @@ mod tests {
         assert!(img.bilinear(-0.1, 0.0).is_none());
         assert!(img.bilinear(2.5, 0.0).is_none());
         assert!(img.bilinear(f64::NAN, 0.0).is_none());
+    }
+
+    /// The blur as it was first written (clamped index per tap, pixel by pixel): the
+    /// rearranged loops of `gaussian_blur` and `box_pass` must give the same bits, since the
+    /// mutual-information refinement's path (and its end pose) depends on every one of them.
+    fn plain_blur(img: &GrayImage, sigma: f64) -> Vec<f32> {
+        let (w, h) = (img.width as isize, img.height as isize);
+        if sigma > 3.0 {
+            let w_ideal = (12.0 * sigma * sigma / 3.0 + 1.0).sqrt();
+            let r = (((w_ideal - 1.0) / 2.0).round() as isize).max(1);
+            let mut data = img.data.clone();
+            for _ in 0..3 {
+                for horizontal in [true, false] {
+                    let (lines, len) = if horizontal { (h, w) } else { (w, h) };
+                    let idx = |l: isize, i: isize| if horizontal { l * w + i } else { i * w + l };
+                    let mut out = vec![0.0f32; data.len()];
+                    let norm = 1.0 / (2 * r + 1) as f64;
+                    for l in 0..lines {
+                        let at = |i: isize| data[idx(l, i.clamp(0, len - 1)) as usize] as f64;
+                        let mut acc: f64 = (-r..=r).map(at).sum();
+                        for i in 0..len {
+                            out[idx(l, i) as usize] = (acc * norm) as f32;
+                            acc += at(i + r + 1) - at(i - r);
+                        }
+                    }
+                    data = out;
+                }
+            }
+            return data;
+        }
+        let radius = (3.0 * sigma).ceil() as isize;
+        let kernel: Vec<f32> = (-radius..=radius)
+            .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp() as f32)
+            .collect();
+        let norm: f32 = kernel.iter().sum();
+        let kernel: Vec<f32> = kernel.iter().map(|k| k / norm).collect();
+        let mut tmp = vec![0.0f32; img.data.len()];
+        for y in 0..h {
+            for x in 0..w {
+                let mut acc = 0.0;
+                for (k, &kv) in kernel.iter().enumerate() {
+                    let xx = (x + k as isize - radius).clamp(0, w - 1);
+                    acc += kv * img.data[(y * w + xx) as usize];
+                }
+                tmp[(y * w + x) as usize] = acc;
+            }
+        }
+        let mut out = vec![0.0f32; img.data.len()];
+        for y in 0..h {
+            for x in 0..w {
+                let mut acc = 0.0;
+                for (k, &kv) in kernel.iter().enumerate() {
+                    let yy = (y + k as isize - radius).clamp(0, h - 1);
+                    acc += kv * tmp[(yy * w + x) as usize];
+                }
+                out[(y * w + x) as usize] = acc;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn blur_gives_the_bits_of_the_plain_loops() {
+        let mut rng = crate::rng::SplitMix64(17);
+        for (w, h) in [(37, 23), (5, 3), (1, 9), (12, 1), (346, 260)] {
+            let mut img = GrayImage::new(w, h);
+            for v in &mut img.data {
+                let u = rng.uniform(0.0, 1.0);
+                // sparse, with tiny values next to large ones (as blurred spot maps have)
+                *v = if u < 0.7 {
+                    0.0
+                } else {
+                    (u * u * u * u) as f32 * 1e-3f32.powf(u as f32)
+                };
+            }
+            for sigma in [0.5, 1.0, 2.0, 3.0, 4.0, 8.0, 12.0] {
+                let fast = img.gaussian_blur(sigma);
+                let plain = plain_blur(&img, sigma);
+                assert!(
+                    fast.data
+                        .iter()
+                        .zip(&plain)
+                        .all(|(a, b)| a.to_bits() == b.to_bits()),
+                    "{w}x{h}, σ {sigma}: the blur changed"
+                );
+            }
+        }
     }
 
     #[test]

@@ -157,6 +157,101 @@ pub fn normalise_intensities(raw: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// One chunk of points of one scene at one pose: the input of [`accumulate`].
+struct Chunk<'a> {
+    points: &'a [Vector3<f64>],
+    intensities: &'a [f64],
+    map: &'a GrayImage,
+    r: &'a Matrix3<f64>,
+    t: &'a Vector3<f64>,
+    bins: usize,
+    outside_value: Option<f64>,
+}
+
+/// The joint histogram (and, with `DERIVATIVES`, its derivative) of one chunk.
+///
+/// Hot loop: each point is moved into the camera frame once (`R p + t` with `R` computed
+/// once per evaluation), projected once with the concrete camera model `C` (monomorphised,
+/// so the model is not matched per point), and its pose derivative is formed for the *left*
+/// perturbation in the camera frame, `∂(exp(ξ) p_c)/∂ξ = [I, −p_c^]`, whose row for a
+/// projected gradient `w` is simply `[w, p_c × w]` (no 3×6 Jacobian per point);
+/// [`MutualInformation::evaluate`] maps the result to the right perturbation once.
+fn accumulate<C: CameraModel, const DERIVATIVES: bool>(camera: &C, job: &Chunk<'_>) -> Partial {
+    let b = job.bins;
+    let kb = b + 4;
+    let mut hist = vec![0.0f64; b * kb];
+    let mut dhist = if DERIVATIVES {
+        vec![Vector6::<f64>::zeros(); b * kb]
+    } else {
+        Vec::new()
+    };
+    let mut used = 0usize;
+    let mut inside = 0usize;
+    let scale = (b - 1) as f64;
+    let k = *camera.pinhole();
+    let (r, t) = (job.r, job.t);
+    for (p, &ri) in job.points.iter().zip(job.intensities) {
+        let pc = r * p + t;
+        // Map value and its derivative ∂b/∂(left perturbation), when the point lands.
+        let mut landed = None;
+        if pc.z > 0.0 {
+            let iz = 1.0 / pc.z;
+            let xn = Vector2::new(pc.x * iz, pc.y * iz);
+            if DERIVATIVES {
+                let (xd, d_xn, _) = camera.distort_with_jacobians(&xn);
+                let pixel = k.to_pixel(&xd);
+                if let Some((m, du, dv)) = job.map.bilinear(pixel.x, pixel.y) {
+                    // w = (B−1) ∇I diag(fx, fy) ∂x_d/∂x_n ∂x_n/∂p_c  (1×3)
+                    let a = RowVector2::new(du * k.fx, dv * k.fy) * d_xn;
+                    let w = Vector3::new(a[0] * iz, a[1] * iz, -(a[0] * xn.x + a[1] * xn.y) * iz)
+                        * scale;
+                    let rot = pc.cross(&w);
+                    landed = Some((m, Vector6::new(w.x, w.y, w.z, rot.x, rot.y, rot.z)));
+                }
+            } else {
+                let pixel = k.to_pixel(&camera.distort(&xn));
+                if let Some((m, _, _)) = job.map.bilinear(pixel.x, pixel.y) {
+                    landed = Some((m, Vector6::zeros()));
+                }
+            }
+        }
+        let (m, d_b) = match landed {
+            Some(x) => {
+                inside += 1;
+                x
+            }
+            None => match job.outside_value {
+                Some(v) => (v, Vector6::zeros()),
+                None => continue,
+            },
+        };
+        used += 1;
+        let a = ((ri * b as f64) as usize).min(b - 1);
+        let bi = 2.0 + m.clamp(0.0, 1.0) * scale;
+        // `bi ≥ 2` (or NaN, which both casts send to 0): truncation is `floor`, without the
+        // libm call that `f64::floor` is on baseline x86-64.
+        let k0 = bi as isize - 1;
+        for kk in k0..k0 + 4 {
+            if kk < 0 || kk as usize >= kb {
+                continue;
+            }
+            let (w, dw) = bspline3(kk as f64 - bi);
+            let idx = a * kb + kk as usize;
+            hist[idx] += w;
+            if DERIVATIVES {
+                // ∂β₃(κ − bᵢ)/∂ξ = −β₃′(κ − bᵢ) ∂bᵢ/∂ξ
+                dhist[idx] -= d_b * dw;
+            }
+        }
+    }
+    Partial {
+        hist,
+        dhist,
+        used,
+        inside,
+    }
+}
+
 impl MutualInformation {
     /// The objective over `scenes` seen by `camera`, with [`DEFAULT_BINS`] bins.
     pub fn new(camera: Camera, scenes: Vec<MiScene>) -> Result<Self, MiError> {
@@ -177,14 +272,10 @@ impl MutualInformation {
         })
     }
 
-    /// The joint histogram (and its derivative) of `scene.points[range]`.
-    ///
-    /// Hot loop: each point is moved into the camera frame once (`R p + t` with `R` computed
-    /// once per call), projected once, and its pose derivative is formed for the *left*
-    /// perturbation in the camera frame, `∂(exp(ξ) p_c)/∂ξ = [I, −p_c^]`, whose row for a
-    /// projected gradient `w` is simply `[w, p_c × w]` (no 3×6 Jacobian per point);
-    /// [`MutualInformation::evaluate`] maps the result to the right perturbation once.
-    fn accumulate(
+    /// The joint histogram (and its derivative) of `scene.points[range]`, by [`accumulate`]
+    /// for the camera model inside [`MutualInformation::camera`] (matched once per chunk,
+    /// not once per point).
+    fn accumulate_chunk(
         &self,
         scene: &MiScene,
         range: std::ops::Range<usize>,
@@ -192,79 +283,29 @@ impl MutualInformation {
         t: &Vector3<f64>,
         derivatives: bool,
     ) -> Partial {
-        let b = self.bins;
-        let kb = b + 4;
-        let mut hist = vec![0.0f64; b * kb];
-        let mut dhist = if derivatives {
-            vec![Vector6::<f64>::zeros(); b * kb]
-        } else {
-            Vec::new()
+        let job = Chunk {
+            points: &scene.points[range.clone()],
+            // A scene whose fields were edited to different lengths: the shorter one counts.
+            intensities: scene
+                .intensities
+                .get(
+                    range.start.min(scene.intensities.len())
+                        ..range.end.min(scene.intensities.len()),
+                )
+                .unwrap_or(&[]),
+            map: &scene.map,
+            r,
+            t,
+            bins: self.bins,
+            outside_value: self.outside_value,
         };
-        let mut used = 0usize;
-        let mut inside = 0usize;
-        let scale = (b - 1) as f64;
-        let k = *self.camera.pinhole();
-        for (p, &ri) in scene.points[range.clone()]
-            .iter()
-            .zip(&scene.intensities[range])
-        {
-            let pc = r * p + t;
-            // Map value and its derivative ∂b/∂(left perturbation), when the point lands.
-            let mut landed = None;
-            if pc.z > 0.0 {
-                let iz = 1.0 / pc.z;
-                let xn = Vector2::new(pc.x * iz, pc.y * iz);
-                if derivatives {
-                    let (xd, d_xn, _) = self.camera.distort_with_jacobians(&xn);
-                    let pixel = k.to_pixel(&xd);
-                    if let Some((m, du, dv)) = scene.map.bilinear(pixel.x, pixel.y) {
-                        // w = (B−1) ∇I diag(fx, fy) ∂x_d/∂x_n ∂x_n/∂p_c  (1×3)
-                        let a = RowVector2::new(du * k.fx, dv * k.fy) * d_xn;
-                        let w =
-                            Vector3::new(a[0] * iz, a[1] * iz, -(a[0] * xn.x + a[1] * xn.y) * iz)
-                                * scale;
-                        let rot = pc.cross(&w);
-                        landed = Some((m, Vector6::new(w.x, w.y, w.z, rot.x, rot.y, rot.z)));
-                    }
-                } else {
-                    let pixel = k.to_pixel(&self.camera.distort(&xn));
-                    if let Some((m, _, _)) = scene.map.bilinear(pixel.x, pixel.y) {
-                        landed = Some((m, Vector6::zeros()));
-                    }
-                }
-            }
-            let (m, d_b) = match landed {
-                Some(x) => {
-                    inside += 1;
-                    x
-                }
-                None => match self.outside_value {
-                    Some(v) => (v, Vector6::zeros()),
-                    None => continue,
-                },
-            };
-            used += 1;
-            let a = ((ri * b as f64) as usize).min(b - 1);
-            let bi = 2.0 + m.clamp(0.0, 1.0) * scale;
-            let k0 = bi.floor() as isize - 1;
-            for kk in k0..k0 + 4 {
-                if kk < 0 || kk as usize >= kb {
-                    continue;
-                }
-                let (w, dw) = bspline3(kk as f64 - bi);
-                let idx = a * kb + kk as usize;
-                hist[idx] += w;
-                if derivatives {
-                    // ∂β₃(κ − bᵢ)/∂ξ = −β₃′(κ − bᵢ) ∂bᵢ/∂ξ
-                    dhist[idx] -= d_b * dw;
-                }
-            }
-        }
-        Partial {
-            hist,
-            dhist,
-            used,
-            inside,
+        match (&self.camera, derivatives) {
+            (Camera::PinholeRadtan(c), true) => accumulate::<_, true>(c, &job),
+            (Camera::PinholeRadtan(c), false) => accumulate::<_, false>(c, &job),
+            (Camera::PinholeEqui(c), true) => accumulate::<_, true>(c, &job),
+            (Camera::PinholeEqui(c), false) => accumulate::<_, false>(c, &job),
+            (Camera::PinholeNone(c), true) => accumulate::<_, true>(c, &job),
+            (Camera::PinholeNone(c), false) => accumulate::<_, false>(c, &job),
         }
     }
 
@@ -273,27 +314,39 @@ impl MutualInformation {
     /// width and height, e.g. 0.25). Points far outside the view cannot enter the histogram
     /// for any pose close to `t_cam_lidar`, so dropping them only saves time.
     pub fn restricted_to_view(&self, t_cam_lidar: &SE3, margin: f64) -> MutualInformation {
-        let mut out = self.clone();
-        for s in &mut out.scenes {
-            let (w, h) = (s.map.width as f64, s.map.height as f64);
-            let (mx, my) = (margin * w, margin * h);
-            let keep: Vec<bool> = s
-                .points
-                .iter()
-                .map(|p| {
+        // One scene per work item, each filtered in point order: deterministic.
+        let scenes = self
+            .scenes
+            .par_iter()
+            .map(|s| {
+                let (w, h) = (s.map.width as f64, s.map.height as f64);
+                let (mx, my) = (margin * w, margin * h);
+                let mut points = Vec::new();
+                let mut intensities = Vec::new();
+                for (p, &i) in s.points.iter().zip(&s.intensities) {
                     let pc = t_cam_lidar.act(p);
-                    pc.z > 0.05
+                    let seen = pc.z > 0.05
                         && self.camera.project(&pc).is_some_and(|q| {
                             q.x >= -mx && q.y >= -my && q.x <= w + mx && q.y <= h + my
-                        })
-                })
-                .collect();
-            let mut k = keep.iter();
-            s.points.retain(|_| *k.next().unwrap_or(&false));
-            let mut k = keep.iter();
-            s.intensities.retain(|_| *k.next().unwrap_or(&false));
+                        });
+                    if seen {
+                        points.push(*p);
+                        intensities.push(i);
+                    }
+                }
+                MiScene {
+                    points,
+                    intensities,
+                    map: s.map.clone(),
+                }
+            })
+            .collect();
+        MutualInformation {
+            camera: self.camera,
+            scenes,
+            bins: self.bins,
+            outside_value: self.outside_value,
         }
-        out
     }
 
     /// MI at `t_cam_lidar`, with its gradient and Hessian approximation when `derivatives`.
@@ -315,7 +368,7 @@ impl MutualInformation {
             .map(|&(i, start)| {
                 let scene = &self.scenes[i];
                 let end = (start + CHUNK).min(scene.points.len());
-                self.accumulate(scene, start..end, &r, &t, derivatives)
+                self.accumulate_chunk(scene, start..end, &r, &t, derivatives)
             })
             .collect();
         let mut hist = vec![0.0f64; b * kb];
