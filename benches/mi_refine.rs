@@ -12,7 +12,8 @@
 //! busy (load average 3.4–3.6; the figures move by ±20 % with that load): before the
 //! per-chunk monomorphised loop (commit c209019) `evaluate_with_derivatives` 155 ms and
 //! `refine_from_2deg_5cm` 6.79 s [6.64, 6.93]; after it 108 ms and 4.97 s [4.32, 5.50]
-//! (4.06 s in a run at load ≈ 3). One `refine_mi` alone timed 2.67 s in a quieter moment
+//! (4.06 s in a run at load ≈ 3; 112 ms and 3.21 s [2.57, 3.94] in a run during which the
+//! load rose from 1.2 to 3.3). One `refine_mi` alone timed 2.67 s in a quieter moment
 //! (`cargo run --release --example mi_bench_check`). Not yet under issue 8's 2 s.
 //!
 //! The refinement from this start does not converge: its first three levels stop at the
