@@ -4,6 +4,8 @@
 //! RIGCAL_DATA=../shared/data cargo run --release --example line_accuracy
 //! ```
 //!
+//! With `LINE_ACCURACY_OVERLAYS=DIR` it also writes the overlay PNG of every ECD window.
+//!
 //! 1. Synthetic EVK4 windows (translating polygons, tests/common generator) at the default
 //!    noise and at 3× it, over 10 seeds: recall and precision for edges ≥ 50 px, RMS
 //!    perpendicular distance at mid-window, worst angle error, duplicate detections.
@@ -73,6 +75,34 @@ fn synthetic(label: &str, scene: &[common::MovingPolygon], level: f64, params: &
         worst_ang,
         det - matched.min(det),
     );
+}
+
+/// The windows' overlay PNGs (accumulated events, detected lines numbered, as `rigcal detect`
+/// draws them but before tracking) as `DIR/<slice>[_<window ms>]_<window>.png`.
+fn write_overlays(
+    dir: &std::path::Path,
+    name: &str,
+    win: Option<i64>,
+    windows: &[rigcal::events::WindowLines],
+) {
+    let Some(slice) = common::ecd::load(name) else {
+        return;
+    };
+    let c = &slice.chunk;
+    std::fs::create_dir_all(dir).expect("overlay directory");
+    let tag = win.map_or(String::new(), |ns| format!("_{}ms", ns / 1_000_000));
+    for w in windows {
+        let r: Vec<usize> = (0..c.len())
+            .filter(|&i| c.t_ns[i] >= w.t_start_ns && c.t_ns[i] <= w.t_end_ns)
+            .collect();
+        let xs: Vec<u16> = r.iter().map(|&i| c.x[i]).collect();
+        let ys: Vec<u16> = r.iter().map(|&i| c.y[i]).collect();
+        let acc = rigcal::events::raster::Raster::accumulate(240, 180, &xs, &ys);
+        let path = dir.join(format!("{name}{tag}_{:02}.png", w.window));
+        rigcal::events::overlay::render_overlay(&acc, w)
+            .write_png(&path)
+            .expect("overlay PNG");
+    }
 }
 
 /// CPU time of the calling thread (ns) from `/proc/thread-self/schedstat` (Linux), so the figure
@@ -157,10 +187,15 @@ fn main() {
         ("poster_rotation", None),
     ] {
         match common::ecd::evaluate(name, win, false) {
-            Some((a, _)) => println!(
-                "{name:>17}: {:3} lines, RMS {:.3} px, worst line {:.3} px, unmoved-start RMS {:.3} px",
-                a.lines, a.rms_px, a.worst_px, a.rms_if_static_px
-            ),
+            Some((a, windows)) => {
+                println!(
+                    "{name:>17}: {:3} lines, RMS {:.3} px, worst line {:.3} px, unmoved-start RMS {:.3} px",
+                    a.lines, a.rms_px, a.worst_px, a.rms_if_static_px
+                );
+                if let Some(dir) = std::env::var_os("LINE_ACCURACY_OVERLAYS") {
+                    write_overlays(std::path::Path::new(&dir), name, win, &windows);
+                }
+            }
             None => println!("{name:>17}: skipped (set RIGCAL_DATA)"),
         }
     }
