@@ -183,6 +183,38 @@ pub fn camera_views(
     Ok(out)
 }
 
+/// When every detection of `views` runs within `max_deg` of one image direction: the largest
+/// angle of a detection from their length-weighted mean direction (degrees) and how many
+/// there are. Lines of one direction leave the intrinsics unobservable (and the matcher, which
+/// needs two directions, finds nothing), so a camera that sees only those is told so.
+pub fn one_direction(views: &[CameraView], max_deg: f64) -> Option<(f64, usize)> {
+    let dirs: Vec<(f64, f64)> = views
+        .iter()
+        .flat_map(|v| &v.observed)
+        .filter_map(|o| {
+            let d = o.b - o.a;
+            let len = d.norm();
+            (len > 1e-9).then(|| (d.y.atan2(d.x), len))
+        })
+        .collect();
+    if dirs.len() < 2 {
+        return None;
+    }
+    // undirected lines: average the doubled angles
+    let (c, s) = dirs.iter().fold((0.0, 0.0), |(c, s), &(th, w)| {
+        (c + w * (2.0 * th).cos(), s + w * (2.0 * th).sin())
+    });
+    let mean = 0.5 * s.atan2(c);
+    let spread = dirs
+        .iter()
+        .map(|&(th, _)| {
+            let d = (th - mean).rem_euclid(std::f64::consts::PI);
+            d.min(std::f64::consts::PI - d).to_degrees()
+        })
+        .fold(0.0, f64::max);
+    (spread <= max_deg).then_some((spread, dirs.len()))
+}
+
 /// `K` of a camera's pinhole part.
 pub fn pinhole_matrix(camera: &Camera) -> Matrix3<f64> {
     let p = camera.params();
@@ -192,4 +224,42 @@ pub fn pinhole_matrix(camera: &Camera) -> Matrix3<f64> {
 /// The pose of a view from its match, if any.
 pub fn view_pose(v: &CameraView) -> Option<SE3> {
     v.matched.as_ref().map(|m| m.t_cam_target)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn view(segments: &[([f64; 2], [f64; 2])]) -> CameraView {
+        let mut v = CameraView::new(0, 0, 0);
+        v.observed = segments
+            .iter()
+            .enumerate()
+            .map(|(id, (a, b))| ObservedLine {
+                id,
+                a: Vector2::new(a[0], a[1]),
+                b: Vector2::new(b[0], b[1]),
+                support: 100,
+                track: None,
+            })
+            .collect();
+        v
+    }
+
+    #[test]
+    fn detections_of_one_direction_are_recognised_crossing_ones_are_not() {
+        // stripes at about 30°, drawn either way round, in two views
+        let a = view(&[([0.0, 0.0], [100.0, 57.7]), ([300.0, 200.0], [100.0, 85.5])]);
+        let b = view(&[([10.0, 400.0], [210.0, 516.0])]);
+        let (spread, n) = one_direction(&[a.clone(), b.clone()], 3.0).expect("one direction");
+        assert_eq!(n, 3);
+        assert!(spread < 1.0, "{spread}");
+        // a crossing line anywhere breaks it
+        let c = view(&[([0.0, 0.0], [0.0, 100.0])]);
+        assert!(one_direction(&[a, b, c], 3.0).is_none());
+        assert!(
+            one_direction(&[view(&[])], 3.0).is_none(),
+            "nothing detected"
+        );
+    }
 }

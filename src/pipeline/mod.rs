@@ -188,6 +188,10 @@ pub struct CameraStage {
     pub rms_px: f64,
 }
 
+/// A camera whose detections all run within this angle of one direction (degrees) is told
+/// that lines of one direction cannot calibrate it.
+const ONE_DIRECTION_DEG: f64 = 3.0;
+
 /// A finished calibration.
 #[derive(Debug)]
 pub struct Calibration {
@@ -942,8 +946,19 @@ fn camera_stage(
             .filter_map(|v| v.failure.clone())
             .take(3)
             .collect();
+        let parallel = camera_views::one_direction(&views, ONE_DIRECTION_DEG).map_or(
+            String::new(),
+            |(spread, n)| {
+                format!(
+                    "; all {n} detected lines run within {spread:.1}° of one image direction: \
+                     lines of one direction leave fx, fy, cx, cy and the distortion \
+                     unobservable, the target must show edges in two directions or more"
+                )
+            },
+        );
         return Err(format!(
-            "the target was matched in {} of {} views, at least 3 are needed (first reasons: {})",
+            "the target was matched in {} of {} views, at least 3 are needed (first reasons: \
+             {}){parallel}",
             matched.len(),
             views.len(),
             if why.is_empty() {
