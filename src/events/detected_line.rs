@@ -161,7 +161,8 @@ pub struct WindowLines {
     pub events_in: usize,
     /// Events dropped as hot pixels.
     pub hot_pixel_events: usize,
-    /// Events flagged as noise by radius outlier removal.
+    /// Events flagged as noise by radius outlier removal (in a window segmented on a sample,
+    /// see `events::thinning`: among the sampled events).
     pub noise_events: usize,
     /// The time scale `c_z` (px/s) used for this window's cloud.
     pub time_scale_px_per_s: f64,

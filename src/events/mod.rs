@@ -5,6 +5,7 @@
 //!
 //! ```text
 //! EventChunk ─► window ─► hot_pixels ─► time_scale (c_z from the events) ─► cloud (x, y, c_z·t)
+//!            ─► [thinning: a dense window is segmented on a sample, labels carried back]
 //!            ─► normals (grid k-NN, PCA) + denoise (radius outliers)
 //!            ─► segmentation (region growing, normal merging) ─► plane_frame (2-D layout,
 //!               collinear pieces split at gaps) ─► backprojection (moving-line fit: line at
