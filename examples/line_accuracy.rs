@@ -42,18 +42,7 @@ fn synthetic(label: &str, scene: &[common::MovingPolygon], level: f64, params: &
             t_end_ns: 50_000_000,
         };
         let out = detect_lines(&chunk, &w, 0, params).expect("detect");
-        let lines: Vec<_> = out
-            .lines
-            .iter()
-            .map(|l| {
-                let m0 = l.start.midpoint();
-                let m1 = l.end.midpoint();
-                (
-                    l.plane.line_at(25_000_000).expect("line"),
-                    [(m0[0] + m1[0]) / 2.0, (m0[1] + m1[1]) / 2.0],
-                )
-            })
-            .collect();
+        let lines = common::lines_at(&out.lines, 25_000_000);
         let truth: Vec<_> = scene.iter().flat_map(|p| p.edges_at(0.025)).collect();
         let s = score(&lines, &truth, 50.0);
         edges += s.true_edges;

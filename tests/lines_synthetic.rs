@@ -19,16 +19,7 @@ fn run(noise: Noise, seed: u64) -> common::Score {
     };
     let out = detect_lines(&chunk, &w, 0, &params).unwrap();
     let t_mid = t0 + 25_000_000;
-    let lines: Vec<_> = out
-        .lines
-        .iter()
-        .map(|l| {
-            let c = l.plane.line_at(t_mid).unwrap();
-            let m0 = l.start.midpoint();
-            let m1 = l.end.midpoint();
-            (c, [(m0[0] + m1[0]) / 2.0, (m0[1] + m1[1]) / 2.0])
-        })
-        .collect();
+    let lines = common::lines_at(&out.lines, t_mid);
     let edges: Vec<_> = scene.iter().flat_map(|p| p.edges_at(0.025)).collect();
     let s = score(&lines, &edges, 50.0);
     eprintln!("events {} -> {s:?}", chunk.len());
@@ -70,18 +61,7 @@ fn score_window(
         t_end_ns: 50_000_000,
     };
     let out = detect_lines(chunk, &w, 0, params).unwrap();
-    let lines: Vec<_> = out
-        .lines
-        .iter()
-        .map(|l| {
-            let m0 = l.start.midpoint();
-            let m1 = l.end.midpoint();
-            (
-                l.plane.line_at(25_000_000).unwrap(),
-                [(m0[0] + m1[0]) / 2.0, (m0[1] + m1[1]) / 2.0],
-            )
-        })
-        .collect();
+    let lines = common::lines_at(&out.lines, 25_000_000);
     let edges: Vec<_> = scene.iter().flat_map(|p| p.edges_at(0.025)).collect();
     score(&lines, &edges, 50.0)
 }

@@ -223,6 +223,23 @@ pub fn edge_error(line: [f64; 3], e: &TrueEdge) -> (f64, f64) {
     )
 }
 
+/// Each detected line at `t_ns` (normalised) with the midpoint of its start and end segments:
+/// what [`score`] takes.
+pub fn lines_at(lines: &[rigcal::events::DetectedLine], t_ns: i64) -> Vec<([f64; 3], [f64; 2])> {
+    lines
+        .iter()
+        .map(|l| {
+            let (m0, m1) = (l.start.midpoint(), l.end.midpoint());
+            (
+                l.plane
+                    .line_at(t_ns)
+                    .expect("a detected line has an image line at every time"),
+                [(m0[0] + m1[0]) / 2.0, (m0[1] + m1[1]) / 2.0],
+            )
+        })
+        .collect()
+}
+
 /// Scores `lines` (each a normalised line at time `t`, with its segment midpoint) against the
 /// true edges at `t` longer than `min_len`. A detection matches an edge when its angle error is
 /// < 2°, its RMS distance < 2 px and its midpoint projects inside the edge.
