@@ -62,4 +62,4 @@ pub use source::{DataSource, SourceKind, SourceKindName};
 pub use span::{LineCol, SourceMap, Spanned};
 pub use suggest::nearest;
 pub use summary::{CaptureSummary, RigSummary, SensorSummary};
-pub use target::{Target, TargetKind, TargetShape};
+pub use target::{ONE_DIRECTION_DEG, Target, TargetKind, TargetShape};

@@ -7,6 +7,12 @@ use serde::{Deserialize, Serialize};
 
 use super::span::Spanned;
 
+/// Lines whose directions all lie within this angle (degrees, either sense) count as one
+/// direction: a camera that sees only them cannot separate fx, fy, cx, cy and the distortion
+/// from the target's pose, so a target made of them is refused and a camera whose detections
+/// are all of them is told so.
+pub const ONE_DIRECTION_DEG: f64 = 3.0;
+
 /// What kind of target.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize, Serialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]

@@ -188,9 +188,9 @@ pub struct CameraStage {
     pub rms_px: f64,
 }
 
-/// A camera whose detections all run within this angle of one direction (degrees) is told
-/// that lines of one direction cannot calibrate it.
-const ONE_DIRECTION_DEG: f64 = 3.0;
+/// A camera whose detections all run within this angle of one direction is told that lines
+/// of one direction cannot calibrate it (the same angle rig validation uses for targets).
+use crate::config::ONE_DIRECTION_DEG;
 
 /// A finished calibration.
 #[derive(Debug)]
@@ -941,11 +941,13 @@ fn camera_stage(
         rematched
     ));
     if matched.len() < 3 {
-        let why: Vec<String> = views
-            .iter()
-            .filter_map(|v| v.failure.clone())
-            .take(3)
-            .collect();
+        // the first three distinct reasons (views often fail for the same one)
+        let mut why: Vec<String> = Vec::new();
+        for f in views.iter().filter_map(|v| v.failure.as_ref()) {
+            if why.len() < 3 && !why.contains(f) {
+                why.push(f.clone());
+            }
+        }
         let parallel = camera_views::one_direction(&views, ONE_DIRECTION_DEG).map_or(
             String::new(),
             |(spread, n)| {

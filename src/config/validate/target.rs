@@ -2,6 +2,7 @@
 //! enough lines that are planar exactly when the kind says so.
 
 use super::*;
+use crate::config::target::ONE_DIRECTION_DEG;
 
 /// Whether all points lie in one plane (relative tolerance 1e-9 of the extent).
 pub(super) fn coplanar(points: &[[f64; 3]]) -> bool {
@@ -46,6 +47,30 @@ pub(super) fn coplanar(points: &[[f64; 3]]) -> bool {
     points
         .iter()
         .all(|p| dot(sub(*p, p0), n).abs() <= 1e-9 * extent)
+}
+
+/// Whether every line's direction is within [`ONE_DIRECTION_DEG`] of the first's (either
+/// sense). Zero-length lines are skipped.
+pub(super) fn one_direction(lines: impl IntoIterator<Item = [[f64; 3]; 2]>) -> bool {
+    let cos_max = ONE_DIRECTION_DEG.to_radians().cos();
+    let mut first: Option<[f64; 3]> = None;
+    for [a, b] in lines {
+        let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        if n.is_nan() || n <= 0.0 {
+            continue;
+        }
+        let d = [d[0] / n, d[1] / n, d[2] / n];
+        match first {
+            None => first = Some(d),
+            Some(f) => {
+                if (f[0] * d[0] + f[1] * d[1] + f[2] * d[2]).abs() < cos_max {
+                    return false;
+                }
+            }
+        }
+    }
+    true
 }
 
 pub(super) fn check_target(c: &mut Checker<'_>, t: &Target) {
@@ -130,6 +155,18 @@ pub(super) fn check_target(c: &mut Checker<'_>, t: &Target) {
                 usable = false;
             }
         }
+        if usable && lines.len() >= 2 && one_direction(lines.iter().map(|l| **l)) {
+            c.at(
+                &lines[0],
+                format!(
+                    "all {} lines of the `{k}` target run in one direction (within {ONE_DIRECTION_DEG}°): \
+                     lines of one direction leave fx, fy, cx, cy and the distortion \
+                     unobservable, and the matcher needs two directions",
+                    lines.len()
+                ),
+            )
+            .hint("add lines in a second direction (e.g. the board's border or crossing lines)");
+        }
         if usable && lines.len() >= 3 {
             let points: Vec<[f64; 3]> = lines.iter().flat_map(|l| [l[0], l[1]]).collect();
             let planar = coplanar(&points);
@@ -153,7 +190,28 @@ pub(super) fn check_target(c: &mut Checker<'_>, t: &Target) {
 
 #[cfg(test)]
 mod tests {
-    use super::coplanar;
+    use super::{coplanar, one_direction};
+
+    #[test]
+    fn parallel_line_sets_are_one_direction() {
+        let stripe = |y: f64| [[-0.25, y, 0.0], [0.25, y, 0.0]];
+        let stripes: Vec<_> = [-0.1, 0.0, 0.1, 0.2].map(stripe).to_vec();
+        assert!(one_direction(stripes.iter().copied()));
+        // opposite senses and a 2° tilt are still one direction
+        let mut tilted = stripes.clone();
+        tilted.push([
+            [0.25, 0.3, 0.0],
+            [-0.25, 0.3 + 0.5 * 2f64.to_radians().tan(), 0.0],
+        ]);
+        assert!(one_direction(tilted.iter().copied()));
+        // a 5° line is a second direction, so is a crossing line
+        let mut five = stripes.clone();
+        five.push([[0.0, 0.0, 0.0], [0.5, 0.5 * 5f64.to_radians().tan(), 0.0]]);
+        assert!(!one_direction(five.iter().copied()));
+        let mut cross = stripes;
+        cross.push([[0.0, -0.2, 0.0], [0.0, 0.2, 0.0]]);
+        assert!(!one_direction(cross.iter().copied()));
+    }
 
     #[test]
     fn coplanarity_of_points() {
