@@ -10,6 +10,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use rigcal::config::{self, LoadError};
+use rigcal::events::WindowOutcome;
 use rigcal::events::detect_run::{DetectError, DetectRequest, run_detect};
 
 /// Arguments of `rigcal detect`.
@@ -66,7 +67,7 @@ pub fn run(args: &DetectArgs) -> ExitCode {
             w.t_start_ns as f64 * 1e-9,
             w.events,
             w.lines,
-            w.outcome
+            w.outcome.name()
         ));
     });
     match result {
@@ -88,7 +89,7 @@ pub fn run(args: &DetectArgs) -> ExitCode {
             let short = s
                 .windows
                 .iter()
-                .filter(|w| w.outcome == "ShortLived")
+                .filter(|w| matches!(w.outcome, WindowOutcome::ShortLived { .. }))
                 .count();
             if short > 0 {
                 out(&format!(

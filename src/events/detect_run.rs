@@ -24,7 +24,7 @@ use crate::events::params::DenoiseParams;
 use crate::events::raster::Raster;
 use crate::events::tracking::{TrackingParams, track_lines};
 use crate::events::window::Window;
-use crate::events::{LineError, LineParams, WindowLines, detect_lines};
+use crate::events::{LineError, LineParams, WindowLines, WindowOutcome, detect_lines};
 use crate::report::atomic_write::{WriteError, write_atomically};
 use crate::sources::event_source::open_event_source;
 use crate::sources::{EventChunk, EventStream, SourceError};
@@ -137,8 +137,8 @@ pub struct WindowReport {
     pub events: usize,
     /// Lines kept after tracking.
     pub lines: usize,
-    /// The outcome's name (`lines`, `too_few_events`, …) as in the JSON.
-    pub outcome: String,
+    /// What happened (its [`WindowOutcome::name`] is the JSON's).
+    pub outcome: WindowOutcome,
     /// The two files written.
     pub files: [PathBuf; 2],
 }
@@ -530,7 +530,7 @@ pub fn run_detect(
             t_start_ns: w.t_start_ns,
             events: w.events_in,
             lines: w.lines.len(),
-            outcome: outcome_name(w),
+            outcome: w.outcome.clone(),
             files,
         };
         progress(&r);
@@ -580,17 +580,6 @@ fn segment_key(l: &crate::events::DetectedLine) -> SegmentKey {
         q[0].to_bits(),
         q[1].to_bits(),
     ]
-}
-
-fn outcome_name(w: &WindowLines) -> String {
-    serde_json::to_value(&w.outcome)
-        .ok()
-        .and_then(|v| match v {
-            serde_json::Value::String(s) => Some(s),
-            serde_json::Value::Object(m) => m.keys().next().cloned(),
-            _ => None,
-        })
-        .unwrap_or_default()
 }
 
 #[cfg(test)]

@@ -148,6 +148,19 @@ pub enum WindowOutcome {
     },
 }
 
+impl WindowOutcome {
+    /// The outcome's name as in the JSON (`"Lines"`, `"TooFewEvents"`, …).
+    pub fn name(&self) -> &'static str {
+        match self {
+            WindowOutcome::Lines => "Lines",
+            WindowOutcome::TooFewEvents { .. } => "TooFewEvents",
+            WindowOutcome::DegenerateSupport { .. } => "DegenerateSupport",
+            WindowOutcome::NoLines => "NoLines",
+            WindowOutcome::ShortLived { .. } => "ShortLived",
+        }
+    }
+}
+
 /// The lines of one window.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct WindowLines {
@@ -170,4 +183,30 @@ pub struct WindowLines {
     pub outcome: WindowOutcome,
     /// The lines, longest first (ties broken by position, so the order is deterministic).
     pub lines: Vec<DetectedLine>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::WindowOutcome;
+
+    #[test]
+    fn outcome_names_are_the_json_names() {
+        for o in [
+            WindowOutcome::Lines,
+            WindowOutcome::TooFewEvents {
+                found: 1,
+                needed: 2,
+            },
+            WindowOutcome::DegenerateSupport { distinct_pixels: 1 },
+            WindowOutcome::NoLines,
+            WindowOutcome::ShortLived { dropped: 3 },
+        ] {
+            let json = match serde_json::to_value(&o).expect("serialises") {
+                serde_json::Value::String(s) => s,
+                serde_json::Value::Object(m) => m.keys().next().cloned().expect("one key"),
+                v => panic!("unexpected JSON {v}"),
+            };
+            assert_eq!(o.name(), json);
+        }
+    }
 }
