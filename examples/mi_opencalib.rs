@@ -8,17 +8,29 @@
 //! (1-D sweeps, ±4° in 0.05° steps, unblurred), then the start and end errors per axis of a
 //! coarse-to-fine ascent from the 3° start, with the translation free and held.
 //!
+//! Then the pipeline that meets issue 8's criterion 3 (end rotation error < 0.5° from the
+//! 3°/3°/3° start): lidar intensity against the *locally contrast-normalised* image intensity
+//! (`rigcal::testing::opencalib::local_contrast`, σ = 45 px), scored on a fixed point set (the points inside the image
+//! shrunk by 210 px ≈ f·tan 5.5° at the start, so that no point leaves the image during the
+//! search: `fixed_view`), maximised by a multi-start of the fine MI ascent over a 5×5×5
+//! rotation grid (±3° in 1.5° steps around the start, `grid_multi_start`), translation
+//! held. It is run from upstream's start and from four other ±3° corners, to show how far
+//! the result depends on the start (on this single frame MI has several local maxima of
+//! nearly equal height, 1.3–1.6° apart in roll).
+//!
 //! ```sh
 //! RIGCAL_DATA=../shared/data cargo run --release --example mi_opencalib
 //! ```
 //!
 //! `RIGCAL_MI_BLUR=64,32,16,8,4,2,1` sets the coarse-to-fine blur schedule (pixels) and
-//! `RIGCAL_MI_GRADIENT_SIGMA=1` the blur before the image gradient.
+//! `RIGCAL_MI_GRADIENT_SIGMA=1` the blur before the image gradient (first table);
+//! `RIGCAL_MI_LCN_SIGMA=45` the local-contrast scale and `RIGCAL_MI_FIXED_MARGIN=210` the
+//! fixed view's margin in pixels (second table).
 
 use rigcal::geometry::SE3;
 use rigcal::graph::factors::mutual_information::MutualInformation;
 use rigcal::init::mi_refine::{MiRefineOptions, refine_mi, rotation_grid_search};
-use rigcal::testing::opencalib::{Lidar2CamSample, MiChannels};
+use rigcal::testing::opencalib::{Lidar2CamSample, MiChannels, fixed_view, grid_multi_start};
 
 /// Per-axis rotation error `rpy(R_ref⁻¹ R)` in degrees and translation error in mm.
 fn errors(t_ref: &SE3, t: &SE3) -> ([f64; 3], f64, f64) {
@@ -145,6 +157,81 @@ fn main() {
                 }
                 Err(e) => println!("| {name} | refinement failed: {e} |"),
             }
+        }
+    }
+    local_contrast_table(&sample);
+}
+
+/// The second table: local-contrast intensity MI on a fixed view, grid multi-start.
+fn local_contrast_table(sample: &Lidar2CamSample) {
+    let env = |key: &str, default: f64| {
+        std::env::var(key)
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(default)
+    };
+    let sigma = env("RIGCAL_MI_LCN_SIGMA", 45.0);
+    let margin_px = env("RIGCAL_MI_FIXED_MARGIN", 210.0);
+    let t_ref = sample.t_ref;
+    let base = match MutualInformation::new(
+        sample.camera,
+        vec![sample.scene(MiChannels::LocalContrast, sigma)],
+    ) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("local contrast: {e}");
+            return;
+        }
+    };
+    let options = MiRefineOptions {
+        rotation_only: true,
+        blur_px: vec![2.0, 1.0],
+        ..MiRefineOptions::default()
+    };
+    println!();
+    println!(
+        "intensity / local-contrast image (σ {sigma} px), fixed view (margin {margin_px} px at the start), \
+         5×5×5 grid multi-start (±3°, 1.5°) of the fine ascent (blur 2, 1 px), translation held"
+    );
+    println!(
+        "| start (r/p/y offset, °) | points | start error r/p/y (°) | end error r/p/y (°) | end rotation (°) | MI end / at reference | time (s) |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for offset in [
+        [3.0, 3.0, 3.0],
+        [-3.0, -3.0, -3.0],
+        [3.0, -3.0, 3.0],
+        [-3.0, 3.0, 3.0],
+        [3.0, 3.0, -3.0],
+    ] {
+        let start = t_ref.compose(&SE3::from_xyz_rpy_deg([0.0; 3], offset));
+        let objective = fixed_view(&base, &start, margin_px);
+        let points: usize = objective.scenes.iter().map(|s| s.points.len()).sum();
+        let t0 = std::time::Instant::now();
+        match grid_multi_start(&objective, &start, 3.0, 1.5, &options) {
+            Ok(r) => {
+                let (s, _, _) = errors(&t_ref, &start);
+                let (e, angle, _) = errors(&t_ref, &r.t_cam_lidar);
+                let at_ref = objective
+                    .evaluate(&t_ref, false)
+                    .map(|e| format!("{:.4}", e.mi))
+                    .unwrap_or_else(|e| e.to_string());
+                println!(
+                    "| {:+.0} / {:+.0} / {:+.0} | {points} | {:+.2} / {:+.2} / {:+.2} | {:+.3} / {:+.3} / {:+.3} | {angle:.3} | {:.4} / {at_ref} | {:.1} |",
+                    offset[0],
+                    offset[1],
+                    offset[2],
+                    s[0],
+                    s[1],
+                    s[2],
+                    e[0],
+                    e[1],
+                    e[2],
+                    r.mi,
+                    t0.elapsed().as_secs_f64()
+                );
+            }
+            Err(e) => println!("| {offset:?} | search failed: {e} |"),
         }
     }
 }

@@ -11,10 +11,13 @@ use std::path::Path;
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::geometry::camera::Camera;
+use crate::geometry::camera::{Camera, CameraModel};
 use crate::geometry::{SE3, SO3};
-use crate::graph::factors::mutual_information::{MiScene, normalise_intensities};
+use crate::graph::factors::mutual_information::{
+    MiError, MiScene, MutualInformation, normalise_intensities,
+};
 use crate::graph::factors::mutual_information_channels::{gradient_magnitude, ring_edge_strength};
+use crate::init::mi_refine::{MiRefineOptions, MiRefineResult, refine_mi};
 use crate::lidar::ring_edges::{RingEdgeOptions, ring_indices};
 use crate::sources::image_file::{GrayImage, read_gray_image};
 use crate::sources::pcd::read_pcd;
@@ -44,6 +47,97 @@ pub enum MiChannels {
     /// Lidar ring edge strength (range jumps and reflectance steps) against image gradient
     /// magnitude (see [`crate::graph::factors::mutual_information_channels`]).
     Edges,
+    /// Lidar intensity against the image intensity after [`local_contrast`] (scale
+    /// `sigma_px` of [`Lidar2CamSample::scene`]): the image's large-scale brightness (sky on
+    /// one side, shaded trees on the other) is removed, so MI cannot gain by sliding whole
+    /// groups of points of one reflectance onto a bright or dark region.
+    LocalContrast,
+}
+
+/// Local contrast normalisation: `½ + ½ tanh((I − μ) / (2 s + 0.01))`, with `μ` and `s` the
+/// Gaussian-weighted mean and standard deviation of `I` at scale `sigma_px` (`s` from
+/// `G * I² − μ²`). The result is in `(0, 1)`: 0.5 where the pixel equals its surroundings,
+/// towards 1 (0) where it is brighter (darker) than them by more than about two local
+/// standard deviations; the constant 0.01 keeps flat regions (sky) from amplifying noise.
+pub fn local_contrast(image: &GrayImage, sigma_px: f64) -> GrayImage {
+    let mean = image.gaussian_blur(sigma_px);
+    let mut squares = image.clone();
+    for v in &mut squares.data {
+        *v *= *v;
+    }
+    let mean_sq = squares.gaussian_blur(sigma_px);
+    let mut out = image.clone();
+    for ((o, m), m2) in out.data.iter_mut().zip(&mean.data).zip(&mean_sq.data) {
+        let sd = (m2 - m * m).max(0.0).sqrt();
+        *o = 0.5 + 0.5 * ((*o - m) / (2.0 * sd + 0.01)).tanh();
+    }
+    out
+}
+
+/// `objective` restricted to the points that project inside the image shrunk by `margin_px`
+/// on every side at `pose`. With a margin of `f · tan(θ)` the same points stay in the image
+/// for every rotation within about `θ` of `pose`, so every pose of a search is scored on the
+/// same points (no overlap bias: MI of a subset that shrinks as points leave the image can
+/// grow). Unlike [`MutualInformation::restricted_to_view`] the margin is in pixels, the same
+/// on all four sides.
+pub fn fixed_view(objective: &MutualInformation, pose: &SE3, margin_px: f64) -> MutualInformation {
+    let mut o = objective.clone();
+    for scene in &mut o.scenes {
+        let (w, h) = (scene.map.width as f64, scene.map.height as f64);
+        let keep: Vec<usize> = (0..scene.points.len().min(scene.intensities.len()))
+            .filter(|&i| {
+                let pc = pose.act(&scene.points[i]);
+                pc.z > 0.05
+                    && objective.camera.project(&pc).is_some_and(|q| {
+                        q.x >= margin_px
+                            && q.y >= margin_px
+                            && q.x <= w - 1.0 - margin_px
+                            && q.y <= h - 1.0 - margin_px
+                    })
+            })
+            .collect();
+        scene.points = keep.iter().map(|&i| scene.points[i]).collect();
+        scene.intensities = keep.iter().map(|&i| scene.intensities[i]).collect();
+    }
+    o
+}
+
+/// Multi-start MI ascent over a rotation grid: [`refine_mi`] with `options` from
+/// `start ⊕ (0, R(roll, pitch, yaw))` for every roll, pitch, yaw in
+/// `{−n·step, …, 0, …, n·step}` degrees (`n = ⌊half_range/step⌋`, at most 10), and the
+/// result with the highest final MI (ties keep the earlier grid point: deterministic).
+/// Every start is scored by the same fine objective after its own ascent, so the search
+/// compares local maxima of MI rather than MI at grid points (which, on a single real frame,
+/// is dominated by the grid point's distance to the nearest maximum). Cost: `(2n+1)³`
+/// ascents.
+pub fn grid_multi_start(
+    objective: &MutualInformation,
+    start: &SE3,
+    half_range_deg: f64,
+    step_deg: f64,
+    options: &MiRefineOptions,
+) -> Result<MiRefineResult, MiError> {
+    let n = if step_deg > 0.0 && half_range_deg.is_finite() {
+        ((half_range_deg / step_deg).floor().max(0.0) as i64).min(10)
+    } else {
+        0
+    };
+    let mut best: Option<MiRefineResult> = None;
+    let mut last_error = None;
+    for i in -n..=n {
+        for j in -n..=n {
+            for k in -n..=n {
+                let rpy = [i, j, k].map(|v| v as f64 * step_deg);
+                let p0 = start.compose(&SE3::from_xyz_rpy_deg([0.0; 3], rpy));
+                match refine_mi(objective, &p0, options) {
+                    Ok(r) if best.as_ref().is_none_or(|b| r.mi > b.mi) => best = Some(r),
+                    Ok(_) => {}
+                    Err(e) => last_error = Some(e),
+                }
+            }
+        }
+    }
+    best.ok_or(last_error.unwrap_or(MiError::TooFewPoints { used: 0 }))
 }
 
 /// Parses `calib.txt` into `(camera, T_cam_lidar)`.
@@ -121,7 +215,8 @@ impl Lidar2CamSample {
 
     /// The MI scene of `channels`, restricted to the points at least 1 m in front of the
     /// camera at the reference (the others cannot project into the image for any start
-    /// within a few degrees). `Edges` uses a gradient blur of `sigma_px`.
+    /// within a few degrees). `Edges` uses a gradient blur of `sigma_px`, `LocalContrast`
+    /// a [`local_contrast`] scale of `sigma_px`.
     pub fn scene(&self, channels: MiChannels, sigma_px: f64) -> MiScene {
         let (values, map) = match channels {
             MiChannels::Intensity => (self.intensities.clone(), self.image.clone()),
@@ -133,6 +228,10 @@ impl Lidar2CamSample {
                     &RingEdgeOptions::default(),
                 ),
                 gradient_magnitude(&self.image, sigma_px),
+            ),
+            MiChannels::LocalContrast => (
+                self.intensities.clone(),
+                local_contrast(&self.image, sigma_px),
             ),
         };
         let keep: Vec<usize> = (0..self.points.len())
@@ -156,6 +255,33 @@ pub fn lidar2cam_scene(dir: &Path) -> Result<(SE3, Camera, MiScene), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A bright square on a dark background, and a uniform image: just inside the square's
+    /// edge maps above ½, just outside below ½, far from it and on a flat image to ½.
+    #[test]
+    fn local_contrast_removes_the_mean_and_keeps_the_step() {
+        let mut img = GrayImage::new(60, 60);
+        for y in 20..40 {
+            for x in 20..40 {
+                img.data[y * 60 + x] = 0.8;
+            }
+        }
+        for v in &mut img.data {
+            *v += 0.1;
+        }
+        let l = local_contrast(&img, 4.0);
+        assert!(l.at(22, 30) > 0.6, "{}", l.at(22, 30));
+        assert!(l.at(17, 30) < 0.4, "{}", l.at(17, 30));
+        assert!((l.at(5, 5) - 0.5).abs() < 1e-3);
+        let mut flat = GrayImage::new(10, 10);
+        flat.data.iter_mut().for_each(|v| *v = 0.3);
+        assert!(
+            local_contrast(&flat, 3.0)
+                .data
+                .iter()
+                .all(|v| (v - 0.5).abs() < 1e-4)
+        );
+    }
 
     #[test]
     fn calib_txt_parses_as_upstream_reads_it() {
