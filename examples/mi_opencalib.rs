@@ -16,7 +16,7 @@
 //! rotation grid (±3° in 1.5° steps around the start, `grid_multi_start`), translation
 //! held. It is run from upstream's start and from four other ±3° corners, to show how far
 //! the result depends on the start (on this single frame MI has several local maxima of
-//! nearly equal height, 1.3–1.6° apart in roll).
+//! nearly equal height, 1.3–2.9° away in roll or yaw; the margin decides which wins).
 //!
 //! ```sh
 //! RIGCAL_DATA=../shared/data cargo run --release --example mi_opencalib

@@ -5,9 +5,10 @@
 //! (`examples/mi_opencalib`'s second table), returns to within 0.5° of the reference.
 //!
 //! Measured 0.205° (−0.086° / +0.145° / −0.118° roll / pitch / yaw; release build, 11–17 s on
-//! a shared 2-core machine). The margin is narrow: the runner-up local maximum (roll +1.3°)
-//! scores within 2 % of it, and a fixed-view margin of 160 or 260 px instead of 210 picks it
-//! (`examples/mi_opencalib_probe`, group `j`). Slow in a debug build, hence ignored:
+//! a shared 2-core machine). The margin is narrow: other local maxima score within a few per
+//! cent of it, and a fixed-view margin of 160 or 260 px instead of 210 picks one (1.361°,
+//! 2.880°; `RIGCAL_MI_FIXED_MARGIN` of `examples/mi_opencalib`). Slow in a debug build, hence
+//! ignored:
 //!
 //! ```sh
 //! RIGCAL_DATA=../shared/data cargo test --release --test mi_opencalib_real -- --ignored
