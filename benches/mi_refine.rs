@@ -4,7 +4,9 @@
 //! - `evaluate_with_derivatives`: one MI evaluation with gradient and Hessian over all points
 //!   (the points outside the view are rejected at projection);
 //! - `refine_from_2deg_5cm`: the coarse-to-fine ascent of `refine_mi` from a start 2° and 5 cm
-//!   off, after `restricted_to_view` (the whole refinement, blurring included).
+//!   off, after `restricted_to_view` (the whole refinement, blurring included);
+//! - `laser_spots_from_2deg_5cm`: the same start with `MiRefineOptions::laser_spots()` (rendered
+//!   MI levels with fitted weights, normals included, then unblurred MI).
 //!
 //! Run: `CARGO_TARGET_DIR=/work/tgt-mi cargo bench --bench mi_refine`.
 //!
@@ -56,6 +58,14 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let view = objective.restricted_to_view(&start, -0.15);
             refine_mi(&view, &start, &MiRefineOptions::default()).expect("in view")
+        })
+    });
+    // The laser-spot schedule (rendered MI levels, then unblurred MI), from the view with
+    // every point the camera can see near the start, as it wants.
+    group.bench_function("laser_spots_from_2deg_5cm", |b| {
+        b.iter(|| {
+            let view = objective.restricted_to_view(&start, 0.25);
+            refine_mi(&view, &start, &MiRefineOptions::laser_spots()).expect("in view")
         })
     });
     group.finish();

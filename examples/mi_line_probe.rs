@@ -48,6 +48,36 @@ fn main() {
         "s (0 truth, 1 start): {}",
         ss.iter().map(|s| format!("{s:>7.3}")).collect::<String>()
     );
+    // The correlation levels (rendered lidar and map blurred alike): where does each peak?
+    // They render every point that can land in the image (a margin of 25 %), as the map holds
+    // every spot the camera saw. MI_NCC_BLUR="16,8,4,2" (default: the library's levels).
+    let ncc_view = objective.restricted_to_view(&start, 0.25);
+    let ncc_blur: Vec<f64> = env("MI_NCC_BLUR")
+        .map(|v| v.split(',').filter_map(|x| x.trim().parse().ok()).collect())
+        .unwrap_or(MiRefineOptions::laser_spots().rendered_blur_px);
+    for &sigma in &ncc_blur {
+        let level = rigcal::graph::factors::rendered_ncc::RenderedNcc::new(
+            &ncc_view,
+            sigma,
+            options.rendered_stride,
+        )
+        .expect("maps with events");
+        let ncc = |t: &SE3| level.evaluate(t, false).map_or(f64::NAN, |e| e.ncc);
+        let row: Vec<f64> = ss
+            .iter()
+            .map(|s| ncc(&SE3::exp(&(delta * *s)).compose(&truth)))
+            .collect();
+        let best = ss[row
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .map_or(0, |b| b.0)];
+        println!(
+            "NCC blur {sigma} (cell {} px): {}  max at s={best}",
+            level.cell_px(),
+            row.iter().map(|v| format!("{v:>7.4}")).collect::<String>()
+        );
+    }
     let mut levels: Vec<(f64, usize, bool)> = vec![(0.0, 1, false)];
     for (l, &sigma) in options.blur_px.iter().enumerate() {
         let stride = if l + 1 < options.blur_px.len() {

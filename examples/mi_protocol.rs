@@ -120,17 +120,35 @@ fn main() {
             .ok()
             .map(|v| v.split(',').filter_map(|x| x.trim().parse().ok()).collect())
     };
-    let mut options = MiRefineOptions::default();
+    let mut options = MiRefineOptions::laser_spots();
     if let Some(b) = env_list("MI_BLUR") {
         options.blur_px = b;
     }
     if let Some(s) = env_list("MI_STRIDE").and_then(|v| v.first().copied()) {
         options.coarse_stride = s as usize;
     }
+    if let Some(b) = env_list("MI_NCC_BLUR") {
+        options.rendered_blur_px = b;
+    }
+    if let Some(s) = env_list("MI_NCC_STRIDE").and_then(|v| v.first().copied()) {
+        options.rendered_stride = s as usize;
+    }
+    // The MI levels score the points inside the image shrunk by MI_MARGIN at the pose the
+    // correlation levels reached; the correlation levels render every point that can land
+    // in the image (MI_NCC_MARGIN, default 0.25 beyond it), as the maps hold every spot.
+    options.mi_view_margin = Some(margin);
+    let ncc_margin: f64 = std::env::var("MI_NCC_MARGIN")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0.25);
     if let Some(r) = env_list("MI_RENORM").and_then(|v| v.first().copied()) {
         options.renormalise_blurred = r != 0.0;
     }
-    let mut search = MiSearch::default();
+    // No search stage unless MI_SEARCH asks for one: the correlation levels set the basin.
+    let mut search = MiSearch {
+        starts: 0,
+        ..MiSearch::default()
+    };
     if let Some(v) = env_list("MI_SEARCH") {
         let d = MiSearch::default();
         let g = |i: usize, def: f64| v.get(i).copied().unwrap_or(def);
@@ -151,9 +169,8 @@ fn main() {
         let t = std::time::Instant::now();
         for i in 0..n {
             let s = start(&truth, &mut rng, rot_deg, trans_m);
-            // Only points well inside the image at the start (the inner 70 %): they stay in
-            // view for every pose of the basin, so every pose is scored on the same points.
-            let view = objective.restricted_to_view(&s, margin);
+            // Every point that can land in the image near the start (see `ncc_margin`).
+            let view = objective.restricted_to_view(&s, ncc_margin);
             let result = if search.starts > 0 {
                 search_and_refine_mi(&view, &s, &search, &options)
             } else {

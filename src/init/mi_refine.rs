@@ -1,19 +1,57 @@
 //! Maximising mutual information over `T_cam_lidar` (L2E's refinement): a damped Newton
-//! (Levenberg–Marquardt) ascent on SE3 with the PSD Hessian approximation of
-//! [`MutualInformation`], coarse to fine over blurred maps to widen the basin of attraction,
-//! and optional multi-start around a guess. Bounded: every level has an iteration limit.
+//! (Levenberg–Marquardt) ascent on SE3 with a PSD Hessian approximation, coarse to fine, and
+//! optional multi-start around a guess. Bounded: every level has an iteration limit.
+//!
+//! # Levels
+//! First the rendered levels ([`MiRefineOptions::rendered_blur_px`]): the lidar points
+//! rendered at the pose and the map, blurred alike, compared by MI over grid cells
+//! ([`RenderedMi`]) or by NCC ([`RenderedNcc`]); blurring both sides keeps each level's
+//! maximum where the two images agree, so a wide blur widens the basin without moving its
+//! bottom, provided the rendered weights predict the map ([`RenderedWeights`]). Then the MI
+//! levels ([`MiRefineOptions::blur_px`]) of [`MutualInformation`], the last of which gives the
+//! result. MI levels with a blurred map compare unblurred points with a blurred map, which on
+//! laser-spot event maps peaks away from the truth (`examples/mi_line_probe`); they are the
+//! default schedule still (dense camera images, the pipeline), and
+//! [`MiRefineOptions::laser_spots`] is the schedule for L2E's static captures.
 
 use nalgebra::{Matrix6, Vector6};
 use rayon::prelude::*;
 
 use crate::geometry::SE3;
 use crate::graph::factors::mutual_information::{MiError, MiScene, MutualInformation};
+use crate::graph::factors::rendered_mi::RenderedMi;
+use crate::graph::factors::rendered_ncc::RenderedNcc;
+use crate::init::mi_firing::PointFeatures;
 use crate::sources::image_file::GrayImage;
 
 /// Options of [`refine_mi`].
 #[derive(Clone, Debug)]
 pub struct MiRefineOptions {
-    /// Gaussian blur of the maps per level, pixels, coarse to fine. Default `[8, 4, 2, 1]`.
+    /// Blur of the rendered levels that run first (the lidar points rendered at the pose and
+    /// the map, blurred alike: [`RenderedMi`] or [`RenderedNcc`]), pixels, coarse to fine;
+    /// empty for none. Default empty; [`MiRefineOptions::laser_spots`] `[16, 8, 4]`: the
+    /// widest sets the basin, the finest hands the MI levels a start near their peak.
+    pub rendered_blur_px: Vec<f64>,
+    /// Point stride of the rendered levels (fixed, deterministic; levels of blur `σ ≥ 8` px
+    /// thin by a further `⌊σ/4⌋`). Default 2.
+    pub rendered_stride: usize,
+    /// What the rendered levels compare. Default [`RenderedMeasure::MutualInformation`].
+    pub rendered_measure: RenderedMeasure,
+    /// What the rendered levels weight each lidar point by. Default
+    /// [`RenderedWeights::FittedFiring`].
+    pub rendered_weights: RenderedWeights,
+    /// Before the MI levels, keep only the points that project inside the image shrunk by
+    /// this margin (a fraction of its size, negative: inside) at the pose the correlation
+    /// levels reached ([`MutualInformation::restricted_to_view`]). The correlation levels
+    /// want every point the camera can see (a map holds every spot the camera saw; pass an
+    /// objective restricted with a margin ≥ 0), MI wants a point set that stays in the image.
+    /// `None` uses the objective as given. Default `None`; [`MiRefineOptions::laser_spots`]
+    /// `Some(-0.15)`.
+    pub mi_view_margin: Option<f64>,
+    /// Gaussian blur of the maps per MI level, pixels, coarse to fine, after the correlation
+    /// levels. Default `[8, 4, 2, 1]`; [`MiRefineOptions::laser_spots`] `[0]`: unblurred MI
+    /// only (blurred MI levels move the maximum away from the truth on laser-spot maps; see
+    /// the module documentation).
     pub blur_px: Vec<f64>,
     /// Iterations per level at most. Default 50.
     pub max_iterations: usize,
@@ -30,6 +68,14 @@ pub struct MiRefineOptions {
     /// Stop a level when an accepted step raises MI by less than this fraction of it.
     /// Default 1e-9.
     pub function_tolerance: f64,
+    /// After the last MI level, score the side lobes up to this many columns away on each
+    /// side about the lidar's spin axis (lidar z, one [`column_spacing`] apart), ascend from
+    /// the two best, and keep the highest MI. Default 0; [`MiRefineOptions::laser_spots`] 8.
+    pub spin_lobes: usize,
+    /// After an accepted step, try it doubled (up to 16×) while the objective keeps rising,
+    /// and evaluate trial steps without derivatives. Default `false` (every trial with
+    /// derivatives, no extrapolation).
+    pub extrapolate: bool,
     /// Rescale every blurred map so that its 99.5th percentile is 1 (clamped above). A blur
     /// spreads a sparse map (laser spots in an event-count map) over many pixels and leaves
     /// its values in the lowest one or two of the histogram's bins, where MI sees little but
@@ -41,6 +87,11 @@ pub struct MiRefineOptions {
 impl Default for MiRefineOptions {
     fn default() -> Self {
         MiRefineOptions {
+            rendered_blur_px: vec![],
+            rendered_stride: 2,
+            rendered_measure: RenderedMeasure::MutualInformation,
+            rendered_weights: RenderedWeights::FittedFiring,
+            mi_view_margin: None,
             blur_px: vec![8.0, 4.0, 2.0, 1.0],
             max_iterations: 50,
             step_tolerance: 1e-6,
@@ -48,18 +99,74 @@ impl Default for MiRefineOptions {
             coarse_stride: 4,
             function_tolerance: 1e-9,
             renormalise_blurred: true,
+            extrapolate: false,
+            spin_lobes: 0,
         }
     }
+}
+
+impl MiRefineOptions {
+    /// The schedule for laser-spot event maps (L2E's static captures): rendered MI levels at
+    /// 16, 8 and 4 px with [`RenderedWeights::FittedFiring`] weights, then unblurred MI on
+    /// the points inside the image shrunk by 15 % at the pose they reached, with step
+    /// extrapolation, from the end and from the best side lobes about the lidar's spin axis
+    /// ([`MiRefineOptions::spin_lobes`]). Pass an objective restricted with a margin ≥ 0
+    /// (every point the camera can see near the guess), e.g.
+    /// `restricted_to_view(&guess, 0.25)`.
+    pub fn laser_spots() -> MiRefineOptions {
+        MiRefineOptions {
+            rendered_blur_px: vec![16.0, 8.0, 4.0],
+            mi_view_margin: Some(-0.15),
+            blur_px: vec![0.0],
+            extrapolate: true,
+            spin_lobes: 8,
+            ..MiRefineOptions::default()
+        }
+    }
+}
+
+/// The comparison of the rendered levels of [`refine_mi`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RenderedMeasure {
+    /// [`RenderedMi`]: MI over the grid cells, for any monotone or non-monotone relation
+    /// between lidar intensity and the map (event counts of laser spots: a threshold).
+    MutualInformation,
+    /// [`RenderedNcc`]: normalised cross-correlation, for a linear relation.
+    Correlation,
+}
+
+/// The lidar-side weights of the rendered levels of [`refine_mi`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RenderedWeights {
+    /// The lidar intensities as they are (for maps whose values follow the intensity).
+    Intensity,
+    /// A per-scene model of the map from each point's normal, incidence, range and
+    /// intensity, refitted at the start of every rendered level ([`PointFeatures`]): for
+    /// laser-spot event maps, where firing follows the surface's shading, not its albedo.
+    FittedFiring,
+}
+
+/// Which objective a level ascends.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MiLevelKind {
+    /// [`RenderedNcc`]: `mi_start` and `mi_end` are NCC values.
+    Correlation,
+    /// [`RenderedMi`], nats (over grid cells: not comparable with the point MI).
+    RenderedMutualInformation,
+    /// [`MutualInformation`], nats.
+    MutualInformation,
 }
 
 /// One level of the coarse-to-fine ascent.
 #[derive(Clone, Debug)]
 pub struct MiLevel {
+    /// The objective of this level.
+    pub kind: MiLevelKind,
     /// Blur of this level, pixels.
     pub blur_px: f64,
-    /// MI at the start and end of the level, nats.
+    /// The objective at the start of the level (MI in nats, or NCC).
     pub mi_start: f64,
-    /// MI at the end of the level.
+    /// The objective at the end of the level.
     pub mi_end: f64,
     /// Accepted steps.
     pub iterations: usize,
@@ -137,7 +244,80 @@ pub fn level_objective(
     }
 }
 
-/// Ascends MI from `start`, coarse to fine.
+/// The azimuth step between neighbouring returns of a spinning lidar, radians: the median of
+/// the positive azimuth gaps between returns of similar elevation (0.1° bins), over every
+/// scene; `None` with fewer than 100 gaps.
+pub fn column_spacing(objective: &MutualInformation) -> Option<f64> {
+    let mut gaps = Vec::new();
+    for s in &objective.scenes {
+        let mut keyed: Vec<(i64, f64)> = s
+            .points
+            .iter()
+            .filter(|p| p.x.is_finite() && p.y.is_finite() && p.z.is_finite())
+            .map(|p| {
+                let elevation = p.z.atan2(p.x.hypot(p.y)).to_degrees();
+                ((elevation * 10.0).round() as i64, p.y.atan2(p.x))
+            })
+            .collect();
+        keyed.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        for w in keyed.windows(2) {
+            let gap = w[1].1 - w[0].1;
+            if w[0].0 == w[1].0 && gap > 1e-6 {
+                gaps.push(gap);
+            }
+        }
+    }
+    if gaps.len() < 100 {
+        return None;
+    }
+    let mid = gaps.len() / 2;
+    Some(*gaps.select_nth_unstable_by(mid, f64::total_cmp).1)
+}
+
+/// An objective the ascent can climb: value, gradient and PSD Hessian approximation for the
+/// right perturbation.
+trait Ascendable {
+    fn value(
+        &self,
+        pose: &SE3,
+        derivatives: bool,
+    ) -> Result<(f64, Vector6<f64>, Matrix6<f64>), MiError>;
+}
+
+impl Ascendable for MutualInformation {
+    fn value(
+        &self,
+        pose: &SE3,
+        derivatives: bool,
+    ) -> Result<(f64, Vector6<f64>, Matrix6<f64>), MiError> {
+        self.evaluate(pose, derivatives)
+            .map(|e| (e.mi, e.gradient, e.hessian))
+    }
+}
+
+impl Ascendable for RenderedMi {
+    fn value(
+        &self,
+        pose: &SE3,
+        derivatives: bool,
+    ) -> Result<(f64, Vector6<f64>, Matrix6<f64>), MiError> {
+        self.evaluate(pose, derivatives)
+            .map(|e| (e.mi, e.gradient, e.hessian))
+    }
+}
+
+impl Ascendable for RenderedNcc {
+    fn value(
+        &self,
+        pose: &SE3,
+        derivatives: bool,
+    ) -> Result<(f64, Vector6<f64>, Matrix6<f64>), MiError> {
+        self.evaluate(pose, derivatives)
+            .map(|e| (e.ncc, e.gradient, e.hessian))
+    }
+}
+
+/// Ascends from `start`, coarse to fine: the rendered levels, then the MI levels.
 pub fn refine_mi(
     objective: &MutualInformation,
     start: &SE3,
@@ -145,8 +325,61 @@ pub fn refine_mi(
 ) -> Result<MiRefineResult, MiError> {
     let mut pose = *start;
     let mut levels = Vec::new();
+    // The rendered levels score every `rendered_stride`-th point (normals included).
+    let rendered = if options.rendered_blur_px.is_empty() {
+        None
+    } else {
+        let sub = level_objective(objective, 0.0, options.rendered_stride, false);
+        let features = match options.rendered_weights {
+            RenderedWeights::FittedFiring => Some(PointFeatures::new(&sub)),
+            RenderedWeights::Intensity => None,
+        };
+        Some((sub, features))
+    };
+    for &sigma in &options.rendered_blur_px {
+        let Some((sub, features)) = &rendered else {
+            break;
+        };
+        let weighted;
+        let level_input = match features {
+            Some(f) => {
+                weighted = f.weighted(sub, &pose, sigma);
+                &weighted
+            }
+            None => sub,
+        };
+        // Coarse grids need fewer points: 16 px levels score every 4th of `sub`, 8 px every
+        // 2nd (fixed strides: deterministic).
+        let stride = ((sigma / 4.0).floor() as usize).max(1);
+        let (p, record, kind) = match options.rendered_measure {
+            RenderedMeasure::MutualInformation => {
+                let level = RenderedMi::new(level_input, sigma, stride, &pose)?;
+                let (p, record, _) = ascend(&level, pose, options)?;
+                (p, record, MiLevelKind::RenderedMutualInformation)
+            }
+            RenderedMeasure::Correlation => {
+                let level = RenderedNcc::new(level_input, sigma, stride)?;
+                let (p, record, _) = ascend(&level, pose, options)?;
+                (p, record, MiLevelKind::Correlation)
+            }
+        };
+        pose = p;
+        levels.push(MiLevel {
+            kind,
+            blur_px: sigma,
+            ..record
+        });
+    }
     let mut last = None;
     let n_levels = options.blur_px.len();
+    let restricted;
+    let objective = match options.mi_view_margin {
+        Some(m) if n_levels > 0 => {
+            restricted = objective.restricted_to_view(&pose, m);
+            &restricted
+        }
+        _ => objective,
+    };
     for (l, &sigma) in options.blur_px.iter().enumerate() {
         let stride = if l + 1 < n_levels {
             options.coarse_stride
@@ -154,46 +387,82 @@ pub fn refine_mi(
             1
         };
         let level = level_objective(objective, sigma, stride, options.renormalise_blurred);
-        let (p, record, eval) = ascend(&level, pose, options)?;
+        let (mut p, mut record, mut hessian) = ascend(&level, pose, options)?;
+        if l + 1 == n_levels && options.spin_lobes > 0 {
+            // The returns of a spinning lidar lie on a lattice that a rotation about its spin
+            // axis (lidar z) by one column spacing maps onto itself: unblurred MI has a side
+            // lobe there. Ascend from the neighbouring lobes too and keep the highest.
+            if let Some(step) = column_spacing(objective) {
+                // Score the lobes k = ±1…±spin_lobes columns away (value only), then ascend
+                // from the two best and keep an end that beats this one.
+                let n = options.spin_lobes as i32;
+                let centre = p;
+                let at = |k: i32| {
+                    let phi = k as f64 * step;
+                    centre.compose(&SE3::exp(&Vector6::new(0.0, 0.0, 0.0, 0.0, 0.0, phi)))
+                };
+                let mut scored: Vec<(f64, i32)> = (-n..=n)
+                    .filter(|k| *k != 0)
+                    .filter_map(|k| level.value(&at(k), false).ok().map(|v| (v.0, k)))
+                    .collect();
+                // Highest first; ties keep the smaller |k|, then the negative one.
+                scored.sort_by(|a, b| {
+                    b.0.total_cmp(&a.0)
+                        .then(a.1.abs().cmp(&b.1.abs()))
+                        .then(a.1.cmp(&b.1))
+                });
+                for &(_, k) in scored.iter().take(2) {
+                    if let Ok((q, r, h)) = ascend(&level, at(k), options) {
+                        if r.mi_end > record.mi_end {
+                            (p, hessian) = (q, h);
+                            record = MiLevel {
+                                mi_start: record.mi_start,
+                                iterations: record.iterations + r.iterations,
+                                evaluations: record.evaluations + r.evaluations,
+                                ..r
+                            };
+                        }
+                    }
+                }
+            }
+        }
         pose = p;
+        last = Some((record.mi_end, hessian));
         levels.push(MiLevel {
             blur_px: sigma,
             ..record
         });
-        last = Some(eval);
     }
-    let eval = match last {
+    let (mi, hessian) = match last {
         Some(e) => e,
-        None => objective.evaluate(&pose, true)?,
+        None => {
+            let e = objective.evaluate(&pose, true)?;
+            (e.mi, e.hessian)
+        }
     };
     Ok(MiRefineResult {
         t_cam_lidar: pose,
-        mi: eval.mi,
+        mi,
         levels,
-        curvature_inverse: eval.hessian.try_inverse(),
+        curvature_inverse: hessian.try_inverse(),
     })
 }
 
-fn ascend(
-    objective: &MutualInformation,
+/// The damped Newton ascent of one level: the end pose, its record (kind
+/// `MutualInformation`, blur 0: the caller fills them in) and the Hessian at the end.
+fn ascend<O: Ascendable>(
+    objective: &O,
     mut pose: SE3,
     options: &MiRefineOptions,
-) -> Result<
-    (
-        SE3,
-        MiLevel,
-        crate::graph::factors::mutual_information::MiEvaluation,
-    ),
-    MiError,
-> {
-    let mut eval = objective.evaluate(&pose, true)?;
+) -> Result<(SE3, MiLevel, Matrix6<f64>), MiError> {
+    let mut eval = objective.value(&pose, true)?;
     let mut evaluations = 1;
-    let mi_start = eval.mi;
+    let mi_start = eval.0;
     let mut lambda = 1e-3;
     let mut iterations = 0;
     let mut rejections = 0;
     while iterations < options.max_iterations && rejections < 12 {
-        let (mut h, mut g) = (eval.hessian, eval.gradient);
+        let (mut h, mut g) = (eval.2, eval.1);
         if options.rotation_only {
             // Translation fixed: decouple it and give it no gradient.
             for i in 0..3 {
@@ -214,16 +483,65 @@ fn ascend(
         };
         let candidate = pose.compose(&SE3::exp(&step));
         evaluations += 1;
-        match objective.evaluate(&candidate, true) {
-            Ok(e) if e.mi > eval.mi => {
-                let gain = e.mi - eval.mi;
-                pose = candidate;
+        if !options.extrapolate {
+            match objective.value(&candidate, true) {
+                Ok(e) if e.0 > eval.0 => {
+                    let gain = e.0 - eval.0;
+                    pose = candidate;
+                    eval = e;
+                    iterations += 1;
+                    rejections = 0;
+                    lambda = (lambda / 3.0).max(1e-9);
+                    if step.norm() < options.step_tolerance
+                        || gain <= options.function_tolerance * eval.0.abs()
+                    {
+                        break;
+                    }
+                }
+                _ => {
+                    // A rejected step shorter than the tolerance: the next ones are shorter.
+                    if step.norm() < options.step_tolerance {
+                        break;
+                    }
+                    lambda *= 4.0;
+                    rejections += 1;
+                }
+            }
+            continue;
+        }
+        match objective.value(&candidate, false) {
+            Ok(e) if e.0 > eval.0 => {
+                // Accepted; while doubling the step keeps gaining, take the longer one (the
+                // PSD approximations overestimate the curvature along flat valleys).
+                let (mut best, mut best_value) = (candidate, e.0);
+                let mut scale = 2.0;
+                while scale <= 16.0 {
+                    let longer = pose.compose(&SE3::exp(&(step * scale)));
+                    evaluations += 1;
+                    match objective.value(&longer, false) {
+                        Ok(l) if l.0 > best_value => {
+                            best = longer;
+                            best_value = l.0;
+                            scale *= 2.0;
+                        }
+                        _ => break,
+                    }
+                }
+                evaluations += 1;
+                let Ok(e) = objective.value(&best, true) else {
+                    lambda *= 4.0;
+                    rejections += 1;
+                    continue;
+                };
+                let gain = e.0 - eval.0;
+                let moved = step.norm() * scale / 2.0;
+                pose = best;
                 eval = e;
                 iterations += 1;
                 rejections = 0;
                 lambda = (lambda / 3.0).max(1e-9);
-                if step.norm() < options.step_tolerance
-                    || gain <= options.function_tolerance * eval.mi.abs()
+                if moved < options.step_tolerance
+                    || gain <= options.function_tolerance * eval.0.abs()
                 {
                     break;
                 }
@@ -239,13 +557,14 @@ fn ascend(
         }
     }
     let record = MiLevel {
+        kind: MiLevelKind::MutualInformation,
         blur_px: 0.0,
         mi_start,
-        mi_end: eval.mi,
+        mi_end: eval.0,
         iterations,
         evaluations,
     };
-    Ok((pose, record, eval))
+    Ok((pose, record, eval.2))
 }
 
 /// The coarse search stage of [`search_and_refine_mi`].
@@ -435,6 +754,40 @@ mod tests {
             assert!((mean - 0.5).abs() < 0.05, "axis {j} mean {mean}");
             assert!(pts.iter().all(|p| (0.0..1.0).contains(&p[j])));
         }
+    }
+
+    /// The column spacing of a 512-column, 8-ring lattice is found to 0.1 %.
+    #[test]
+    fn column_spacing_of_a_lidar_lattice() {
+        let mut points = Vec::new();
+        for ring in 0..8 {
+            let el = (-10.0 + 2.5 * ring as f64).to_radians();
+            for c in 0..512 {
+                let az = c as f64 * std::f64::consts::TAU / 512.0 + 0.001;
+                let r = 3.0 + 0.1 * (c % 7) as f64;
+                points.push(nalgebra::Vector3::new(
+                    r * el.cos() * az.cos(),
+                    r * el.cos() * az.sin(),
+                    r * el.sin(),
+                ));
+            }
+        }
+        let objective = MutualInformation::new(
+            crate::geometry::camera::Camera::from_kalibr(
+                "pinhole-none",
+                &[100.0, 100.0, 50.0, 50.0],
+            )
+            .unwrap(),
+            vec![MiScene {
+                intensities: vec![0.5; points.len()],
+                points,
+                map: GrayImage::new(4, 4),
+            }],
+        )
+        .unwrap();
+        let step = column_spacing(&objective).unwrap();
+        let want = std::f64::consts::TAU / 512.0;
+        assert!((step - want).abs() < 1e-3 * want, "{step} vs {want}");
     }
 
     /// The grid lands on the grid point nearest the truth, 2° off on every axis.

@@ -5,6 +5,7 @@
 
 pub mod lidar_camera_sdp;
 pub mod line_matching;
+pub mod mi_firing;
 pub mod mi_refine;
 pub mod pose_terms;
 pub mod target_model;

@@ -10,6 +10,8 @@ pub mod mutual_information_channels;
 pub mod mutual_information_cost;
 pub mod point_to_line;
 pub mod point_to_plane;
+pub mod rendered_mi;
+pub mod rendered_ncc;
 
 pub use lidar_target_chain::LidarToTarget;
 pub use line_reprojection::{LineFactorError, LineReprojectionFactor};

@@ -115,11 +115,17 @@ pub enum MiError {
         /// Intensities.
         intensities: usize,
     },
+    /// Every map is blank (all zero or constant): there is nothing to register against.
+    #[error(
+        "every camera intensity map is blank (constant): no events or no image content to \
+         register the lidar against"
+    )]
+    BlankMaps,
 }
 
 /// Cubic B-spline `β₃(x)` and its derivative.
 #[inline]
-fn bspline3(x: f64) -> (f64, f64) {
+pub(super) fn bspline3(x: f64) -> (f64, f64) {
     let a = x.abs();
     let s = x.signum();
     if a < 1.0 {
@@ -250,6 +256,59 @@ fn accumulate<C: CameraModel, const DERIVATIVES: bool>(camera: &C, job: &Chunk<'
         used,
         inside,
     }
+}
+
+/// MI of a joint histogram `hist` (`b` exact bins × `b + 4` Parzen bins, row-major, not yet
+/// divided by the sample count `n`), with the gradient and the PSD (Fisher) Hessian of the
+/// module documentation from `dhist` (`∂hist/∂ξ`, empty without `derivatives`), both in the
+/// perturbation `dhist` is in.
+pub(super) fn mi_of_histogram(
+    hist: &[f64],
+    dhist: &[Vector6<f64>],
+    n: f64,
+    b: usize,
+    derivatives: bool,
+) -> (f64, Vector6<f64>, Matrix6<f64>) {
+    let kb = b + 4;
+    let mut p_l = vec![0.0; b];
+    let mut p_m = vec![0.0; kb];
+    let mut dp_m = vec![Vector6::<f64>::zeros(); kb];
+    for i in 0..b {
+        for k in 0..kb {
+            let p = hist[i * kb + k] / n;
+            p_l[i] += p;
+            p_m[k] += p;
+            if derivatives {
+                dp_m[k] += dhist[i * kb + k] / n;
+            }
+        }
+    }
+    let mut mi = 0.0;
+    let mut gradient = Vector6::zeros();
+    let mut hessian = Matrix6::zeros();
+    const EPS: f64 = 1e-12;
+    for i in 0..b {
+        for k in 0..kb {
+            let p = hist[i * kb + k] / n;
+            if p <= EPS {
+                continue;
+            }
+            mi += p * (p / (p_l[i] * p_m[k])).ln();
+            if derivatives {
+                let dp = dhist[i * kb + k] / n;
+                gradient += dp * (p / p_m[k]).ln();
+                hessian += dp * dp.transpose() / p;
+            }
+        }
+    }
+    if derivatives {
+        for k in 0..kb {
+            if p_m[k] > EPS {
+                hessian -= dp_m[k] * dp_m[k].transpose() / p_m[k];
+            }
+        }
+    }
+    (mi, gradient, hessian)
 }
 
 impl MutualInformation {
@@ -392,44 +451,9 @@ impl MutualInformation {
         if inside < MIN_POINTS {
             return Err(MiError::TooFewPoints { used: inside });
         }
-        let n = used as f64;
-        let mut p_l = vec![0.0; b];
-        let mut p_m = vec![0.0; kb];
-        let mut dp_m = vec![Vector6::<f64>::zeros(); kb];
-        for i in 0..b {
-            for k in 0..kb {
-                let p = hist[i * kb + k] / n;
-                p_l[i] += p;
-                p_m[k] += p;
-                if derivatives {
-                    dp_m[k] += dhist[i * kb + k] / n;
-                }
-            }
-        }
-        let mut mi = 0.0;
-        let mut gradient = Vector6::zeros();
-        let mut hessian = Matrix6::zeros();
-        const EPS: f64 = 1e-12;
-        for i in 0..b {
-            for k in 0..kb {
-                let p = hist[i * kb + k] / n;
-                if p <= EPS {
-                    continue;
-                }
-                mi += p * (p / (p_l[i] * p_m[k])).ln();
-                if derivatives {
-                    let dp = dhist[i * kb + k] / n;
-                    gradient += dp * (p / p_m[k]).ln();
-                    hessian += dp * dp.transpose() / p;
-                }
-            }
-        }
+        let (mi, mut gradient, mut hessian) =
+            mi_of_histogram(&hist, &dhist, used as f64, b, derivatives);
         if derivatives {
-            for k in 0..kb {
-                if p_m[k] > EPS {
-                    hessian -= dp_m[k] * dp_m[k].transpose() / p_m[k];
-                }
-            }
             // From the left perturbation of `accumulate` to the right one of the graph:
             // `T exp(ξ) = exp(Ad_T ξ) T`, so `∂/∂ξ_right = Ad_Tᵀ ∂/∂ξ_left`.
             let ad = t_cam_lidar.adjoint();
