@@ -6,7 +6,8 @@
 //! - `refine_from_2deg_5cm`: the coarse-to-fine ascent of `refine_mi` from a start 2° and 5 cm
 //!   off, after `restricted_to_view` (the whole refinement, blurring included);
 //! - `laser_spots_from_2deg_5cm`: the same start with `MiRefineOptions::laser_spots()` (rendered
-//!   MI levels with fitted weights, normals included, then unblurred MI).
+//!   MI levels with fitted weights, normals included, then unblurred MI). Measured
+//!   2026-12-18 with two other builds on the machine: 16.6 s [16.06, 17.22].
 //!
 //! Run: `CARGO_TARGET_DIR=/work/tgt-mi cargo bench --bench mi_refine`.
 //!
