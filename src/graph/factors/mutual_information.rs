@@ -258,6 +258,25 @@ fn accumulate<C: CameraModel, const DERIVATIVES: bool>(camera: &C, job: &Chunk<'
     }
 }
 
+/// A gradient and Hessian in the left perturbation of the point loops (`exp(ξ)·T`) taken to
+/// the graph's right one (`T·exp(ξ)`): `T exp(ξ) = exp(Ad_T ξ) T`, so
+/// `∂/∂ξ_right = Ad_Tᵀ ∂/∂ξ_left`. The Hessian is PSD in exact arithmetic; rounding-level
+/// negative eigenvalues are removed.
+pub(super) fn to_right_perturbation_psd(
+    t_cam_lidar: &SE3,
+    gradient: &Vector6<f64>,
+    hessian: &Matrix6<f64>,
+) -> (Vector6<f64>, Matrix6<f64>) {
+    let ad = t_cam_lidar.adjoint();
+    let gradient = ad.transpose() * gradient;
+    let hessian = ad.transpose() * hessian * ad;
+    let eig = nalgebra::SymmetricEigen::new(0.5 * (hessian + hessian.transpose()));
+    let hessian = eig.eigenvectors
+        * Matrix6::from_diagonal(&eig.eigenvalues.map(|l| l.max(0.0)))
+        * eig.eigenvectors.transpose();
+    (gradient, hessian)
+}
+
 /// MI of a joint histogram `hist` (`b` exact bins × `b + 4` Parzen bins, row-major, not yet
 /// divided by the sample count `n`), with the gradient and the PSD (Fisher) Hessian of the
 /// module documentation from `dhist` (`∂hist/∂ξ`, empty without `derivatives`), both in the
@@ -454,16 +473,7 @@ impl MutualInformation {
         let (mi, mut gradient, mut hessian) =
             mi_of_histogram(&hist, &dhist, used as f64, b, derivatives);
         if derivatives {
-            // From the left perturbation of `accumulate` to the right one of the graph:
-            // `T exp(ξ) = exp(Ad_T ξ) T`, so `∂/∂ξ_right = Ad_Tᵀ ∂/∂ξ_left`.
-            let ad = t_cam_lidar.adjoint();
-            gradient = ad.transpose() * gradient;
-            hessian = ad.transpose() * hessian * ad;
-            // PSD in exact arithmetic; remove rounding-level negative eigenvalues.
-            let eig = nalgebra::SymmetricEigen::new(0.5 * (hessian + hessian.transpose()));
-            hessian = eig.eigenvectors
-                * Matrix6::from_diagonal(&eig.eigenvalues.map(|l| l.max(0.0)))
-                * eig.eigenvectors.transpose();
+            (gradient, hessian) = to_right_perturbation_psd(t_cam_lidar, &gradient, &hessian);
         }
         Ok(MiEvaluation {
             mi,

@@ -30,11 +30,12 @@
 //! coarse levels are cheap. Scenes are evaluated in parallel and summed in scene order
 //! (deterministic for any number of threads).
 
-use nalgebra::{Matrix6, Vector6};
+use nalgebra::Vector6;
 use rayon::prelude::*;
 
 use super::mutual_information::{
     MIN_POINTS, MiError, MiEvaluation, MutualInformation, bspline3, mi_of_histogram,
+    to_right_perturbation_psd,
 };
 use super::rendered_ncc::{cell_and_sigma, gaussian_kernel, grid_size, prepared_map, render};
 use crate::geometry::SE3;
@@ -246,15 +247,8 @@ impl RenderedMi {
         let (mi, mut gradient, mut hessian) =
             mi_of_histogram(&hist, &dhist, cells as f64, b, derivatives);
         if derivatives {
-            // Left perturbation (the renderer's) to right: ∂/∂ξ_right = Ad_Tᵀ ∂/∂ξ_left.
-            let ad = t_cam_lidar.adjoint();
-            gradient = ad.transpose() * gradient;
-            hessian = ad.transpose() * hessian * ad;
-            // PSD in exact arithmetic; remove rounding-level negative eigenvalues.
-            let eig = nalgebra::SymmetricEigen::new(0.5 * (hessian + hessian.transpose()));
-            hessian = eig.eigenvectors
-                * Matrix6::from_diagonal(&eig.eigenvalues.map(|l| l.max(0.0)))
-                * eig.eigenvectors.transpose();
+            // the renderer's left perturbation to the graph's right one
+            (gradient, hessian) = to_right_perturbation_psd(t_cam_lidar, &gradient, &hessian);
         }
         Ok(MiEvaluation {
             mi,
