@@ -458,3 +458,89 @@ fn output_is_identical_across_thread_counts() {
     assert_eq!(a.4, b.4);
     assert!(a.0 == b.0 && a.1 == b.1 && a.2 == b.2 && a.3 == b.3);
 }
+
+/// Camera translating along world y by `amp·sin(2π·cycles·τ/duration)`: the edge sweeps back
+/// and forth over the same pixels.
+fn back_and_forth(duration: f64, amp: f64, cycles: f64) -> Trajectory {
+    Trajectory::new(vec![Segment {
+        start_s: 0.0,
+        end_s: duration,
+        base: look_along_x(Vector3::new(0.0, 0.0, 0.0)),
+        motion: Motion::Oscillation {
+            translation: [
+                vec![Harmonic {
+                    amplitude: amp,
+                    frequency_hz: cycles / duration,
+                    phase_rad: 0.0,
+                }],
+                vec![],
+                vec![],
+            ],
+            rotation: [vec![], vec![], vec![]],
+            ramp_s: 0.0,
+        },
+    }])
+    .expect("one valid segment")
+}
+
+/// The pixel model's hysteresis, which real DVS pixels share: a pixel whose last event had
+/// the other polarity holds a reference up to one threshold on the far side, so the next
+/// crossing fires its first event one threshold late and every event of that run trails the
+/// moving edge. Without the run's last event the rest sits on the edge. This is the source of
+/// the per-edge, per-direction line offsets behind the demo's principal-point bias (see the
+/// README's accuracy notes).
+#[test]
+fn runs_after_an_opposite_event_trail_the_edge_by_one_threshold() {
+    let cam = Pinhole::centred(300.0, [160, 120]);
+    let scene = step_wall(0.3, 0.6);
+    let duration = 0.8;
+    let rig = back_and_forth(duration, 0.1, 3.0);
+    let cfg = EventCameraConfig {
+        seed: 3,
+        ..EventCameraConfig::default()
+    };
+    let (ev, _) = run(&cam, cfg, &scene, &rig, duration, &[]);
+    let n = ev.t.len();
+    assert!(n > 10_000, "{n} events");
+    // Per pixel, in time order: does the event's run (same-polarity events in a row) follow an
+    // event of the other polarity, and is it the run's last event?
+    let mut by_pixel: std::collections::BTreeMap<(u16, u16), Vec<usize>> = Default::default();
+    for i in 0..n {
+        by_pixel.entry((ev.x[i], ev.y[i])).or_default().push(i);
+    }
+    let mut after_opposite = vec![false; n];
+    let mut last_of_run = vec![false; n];
+    for idx in by_pixel.values() {
+        for (k, &i) in idx.iter().enumerate() {
+            if k > 0 {
+                let prev = idx[k - 1];
+                after_opposite[i] = ev.p[prev] != ev.p[i] || after_opposite[prev];
+            }
+            last_of_run[i] = idx.get(k + 1).is_none_or(|&j| ev.p[j] != ev.p[i]);
+        }
+    }
+    let edge_x = |t: f64| {
+        let p_cam = rig.pose(t).inverse() * Point3::new(3.0, 0.0, 0.0);
+        cam.project(&p_cam.coords).expect("edge in front").x
+    };
+    // Mean distance behind the moving edge (px) of the events after an opposite one: all of
+    // them, and without each run's last event.
+    let (mut all, mut kept) = ((0.0, 0usize), (0.0, 0usize));
+    for i in 0..n {
+        let t = ev.t[i] as f64 * 1e-9;
+        let v = (edge_x(t + 1e-5) - edge_x(t - 1e-5)) / 2e-5;
+        let behind = (ev.x[i] as f64 - edge_x(t)) * -v.signum();
+        if !after_opposite[i] || v.abs() < 5.0 || behind.abs() > 3.0 {
+            continue;
+        }
+        all = (all.0 + behind, all.1 + 1);
+        if !last_of_run[i] {
+            kept = (kept.0 + behind, kept.1 + 1);
+        }
+    }
+    assert!(all.1 > 10_000 && kept.1 > 3_000, "{all:?} {kept:?}");
+    let (all, kept) = (all.0 / all.1 as f64, kept.0 / kept.1 as f64);
+    // measured: 0.266 px behind; 0.007 px without the last events
+    assert!(all > 0.15, "runs after an opposite event trail by {all} px");
+    assert!(kept.abs() < 0.03, "without their last events: {kept} px");
+}
