@@ -43,6 +43,12 @@ fn step_wall(left: f64, right: f64) -> Scene {
 
 /// Camera translating along world y by `amp·sin(2π f τ)` over a quarter period (monotone).
 fn lateral_motion(duration: f64, amp: f64) -> Trajectory {
+    oscillation(duration, amp, 0.25)
+}
+
+/// Camera translating along world y by `amp·sin(2π·cycles·τ/duration)`; with whole cycles the
+/// edge sweeps back and forth over the same pixels.
+fn oscillation(duration: f64, amp: f64, cycles: f64) -> Trajectory {
     Trajectory::new(vec![Segment {
         start_s: 0.0,
         end_s: duration,
@@ -52,7 +58,7 @@ fn lateral_motion(duration: f64, amp: f64) -> Trajectory {
             translation: [
                 vec![Harmonic {
                     amplitude: amp,
-                    frequency_hz: 0.25 / duration,
+                    frequency_hz: cycles / duration,
                     phase_rad: 0.0,
                 }],
                 vec![],
@@ -459,30 +465,6 @@ fn output_is_identical_across_thread_counts() {
     assert!(a.0 == b.0 && a.1 == b.1 && a.2 == b.2 && a.3 == b.3);
 }
 
-/// Camera translating along world y by `amp·sin(2π·cycles·τ/duration)`: the edge sweeps back
-/// and forth over the same pixels.
-fn back_and_forth(duration: f64, amp: f64, cycles: f64) -> Trajectory {
-    Trajectory::new(vec![Segment {
-        start_s: 0.0,
-        end_s: duration,
-        base: look_along_x(Vector3::new(0.0, 0.0, 0.0)),
-        motion: Motion::Oscillation {
-            translation: [
-                vec![Harmonic {
-                    amplitude: amp,
-                    frequency_hz: cycles / duration,
-                    phase_rad: 0.0,
-                }],
-                vec![],
-                vec![],
-            ],
-            rotation: [vec![], vec![], vec![]],
-            ramp_s: 0.0,
-        },
-    }])
-    .expect("one valid segment")
-}
-
 /// The pixel model's hysteresis, which real DVS pixels share: a pixel whose last event had
 /// the other polarity holds a reference up to one threshold on the far side, so the next
 /// crossing fires its first event one threshold late and every event of that run trails the
@@ -494,7 +476,7 @@ fn runs_after_an_opposite_event_trail_the_edge_by_one_threshold() {
     let cam = Pinhole::centred(300.0, [160, 120]);
     let scene = step_wall(0.3, 0.6);
     let duration = 0.8;
-    let rig = back_and_forth(duration, 0.1, 3.0);
+    let rig = oscillation(duration, 0.1, 3.0);
     let cfg = EventCameraConfig {
         seed: 3,
         ..EventCameraConfig::default()
