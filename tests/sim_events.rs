@@ -4,11 +4,13 @@
 use nalgebra::{
     Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3,
 };
+use rigcal::events::hysteresis::{PolarityHistory, late_run_ends};
 use rigcal::sim::camera_model::CameraProjection;
 use rigcal::sim::{
     Body, EventCameraConfig, EventCameraSim, EventStats, Harmonic, LaserSpot, Material, Motion,
     Pinhole, RigCamera, Scene, Segment, Surface, Texture, Trajectory,
 };
+use rigcal::sources::EventChunk;
 
 /// Camera looking along world +x (camera z = world x, camera x = world −y, camera y = world −z).
 fn look_along_x(at: Vector3<f64>) -> Isometry3<f64> {
@@ -484,23 +486,17 @@ fn runs_after_an_opposite_event_trail_the_edge_by_one_threshold() {
     let (ev, _) = run(&cam, cfg, &scene, &rig, duration, &[]);
     let n = ev.t.len();
     assert!(n > 10_000, "{n} events");
-    // Per pixel, in time order: does the event's run (same-polarity events in a row) follow an
-    // event of the other polarity, and is it the run's last event?
-    let mut by_pixel: std::collections::BTreeMap<(u16, u16), Vec<usize>> = Default::default();
+    // Per event, in time order: does its run (same-polarity events of its pixel in a row)
+    // follow an event of the other polarity, and is it that run's last event?
+    let mut history = PolarityHistory::new(160, 120);
+    let after_opposite: Vec<bool> = (0..n)
+        .map(|i| history.observe(ev.x[i], ev.y[i], ev.p[i]))
+        .collect();
+    let mut chunk = EventChunk::default();
     for i in 0..n {
-        by_pixel.entry((ev.x[i], ev.y[i])).or_default().push(i);
+        chunk.push(ev.x[i], ev.y[i], ev.t[i], ev.p[i]);
     }
-    let mut after_opposite = vec![false; n];
-    let mut last_of_run = vec![false; n];
-    for idx in by_pixel.values() {
-        for (k, &i) in idx.iter().enumerate() {
-            if k > 0 {
-                let prev = idx[k - 1];
-                after_opposite[i] = ev.p[prev] != ev.p[i] || after_opposite[prev];
-            }
-            last_of_run[i] = idx.get(k + 1).is_none_or(|&j| ev.p[j] != ev.p[i]);
-        }
-    }
+    let late = late_run_ends(&chunk, &after_opposite);
     let edge_x = |t: f64| {
         let p_cam = rig.pose(t).inverse() * Point3::new(3.0, 0.0, 0.0);
         cam.project(&p_cam.coords).expect("edge in front").x
@@ -516,7 +512,7 @@ fn runs_after_an_opposite_event_trail_the_edge_by_one_threshold() {
             continue;
         }
         all = (all.0 + behind, all.1 + 1);
-        if !last_of_run[i] {
+        if !late[i] {
             kept = (kept.0 + behind, kept.1 + 1);
         }
     }

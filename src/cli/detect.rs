@@ -54,6 +54,19 @@ pub fn run(args: &DetectArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    // `rigcal solve` drops the hysteresis-late events; detect's consecutive windows do not yet
+    for c in loaded
+        .rig
+        .event_camera
+        .iter()
+        .filter(|c| c.line_detection.drop_late_runs())
+    {
+        err(&format!(
+            "note: `{}`: line_detection.drop_late_runs is applied by `rigcal solve` only; \
+             `rigcal detect` keeps every event\n",
+            c.name.as_str()
+        ));
+    }
     let req = DetectRequest {
         sensor: args.sensor.clone(),
         capture: args.capture.clone(),

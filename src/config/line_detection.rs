@@ -45,9 +45,20 @@ pub struct EventLineDetection {
     /// within it), pixels of the scaled cloud (> 0). Default 3 (denoising is always on; the
     /// neighbour search radius, 5 px, grows to this radius when it is larger).
     pub denoise_radius_px: Option<Spanned<f64>>,
+    /// Drop the events the pixel's hysteresis makes late before detecting lines: the last
+    /// event of every run that follows an event of the other polarity at its pixel (such runs
+    /// trail the moving edge by up to a few tenths of a pixel). Reads the whole recording up
+    /// to the last window instead of seeking; loses one-event crossings of low-contrast
+    /// edges. Default false.
+    pub drop_late_runs: Option<Spanned<bool>>,
 }
 
 impl EventLineDetection {
+    /// `drop_late_runs`, default false.
+    pub fn drop_late_runs(&self) -> bool {
+        self.drop_late_runs.as_ref().is_some_and(|b| **b)
+    }
+
     /// `window_ms`, default 50.
     pub fn window_ms(&self) -> f64 {
         self.window_ms.as_ref().map_or(50.0, |v| **v)

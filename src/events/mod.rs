@@ -29,6 +29,7 @@ pub mod error;
 pub mod extract;
 pub mod grid_knn;
 pub mod hot_pixels;
+pub mod hysteresis;
 pub mod line_detector;
 pub mod line_merging;
 pub mod line_support;

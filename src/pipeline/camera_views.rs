@@ -10,7 +10,9 @@ use nalgebra::{Matrix3, Vector2};
 use rayon::prelude::*;
 
 use super::PipelineError;
-use super::inputs::{SensorInput, open_events, read_event_spans};
+use super::inputs::{
+    SensorInput, open_events, read_event_spans, read_event_spans_without_late_runs,
+};
 use crate::events::window::Window;
 use crate::events::{LineParams, detect_lines};
 use crate::geometry::SE3;
@@ -109,6 +111,7 @@ pub fn camera_views(
     input: &SensorInput,
     instants: &[(u32, i64)],
     window_ns: i64,
+    drop_late_runs: Option<[u32; 2]>,
     params: &LineParams,
     guess: &Camera,
     model: &TargetModel,
@@ -120,7 +123,13 @@ pub fn camera_views(
         .iter()
         .map(|&(_, t)| (t - window_ns / 2, t + window_ns / 2))
         .collect();
-    let chunks = read_event_spans(stream.as_mut(), &spans)?;
+    // with the sensor's resolution when the late runs are to be dropped
+    let chunks = match drop_late_runs {
+        Some(resolution) => {
+            read_event_spans_without_late_runs(stream.as_mut(), &spans, resolution)?
+        }
+        None => read_event_spans(stream.as_mut(), &spans)?,
+    };
     let k = pinhole_matrix(guess);
     // a prior from another camera through the rig file's extrinsic guesses is off by the
     // guesses' error (a degree is ~30 px): search as wide as around a track prediction

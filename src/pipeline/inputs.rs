@@ -221,6 +221,64 @@ pub fn read_event_spans(
     Ok(out)
 }
 
+/// Like [`read_event_spans`], without the events the pixel's hysteresis makes late (see
+/// [`crate::events::hysteresis`]): the whole stream up to the last span is read (no seeks),
+/// so that every pixel's last polarity before a span is known; `resolution` sizes that
+/// history.
+pub fn read_event_spans_without_late_runs(
+    stream: &mut dyn EventStream,
+    spans: &[(i64, i64)],
+    resolution: [u32; 2],
+) -> Result<Vec<EventChunk>, SourceError> {
+    use crate::events::hysteresis::{PolarityHistory, RUN_LOOKAHEAD_NS, late_run_ends};
+    let mut order: Vec<usize> = (0..spans.len()).collect();
+    order.sort_by_key(|&i| spans[i]);
+    let end = spans.iter().map(|s| s.1).max().unwrap_or(i64::MIN);
+    // per span: its events and their look-ahead, with the after-opposite flags
+    let mut read: Vec<(EventChunk, Vec<bool>)> = vec![Default::default(); spans.len()];
+    let mut history = PolarityHistory::new(resolution[0], resolution[1]);
+    let mut chunk = EventChunk::default();
+    let mut first = 0;
+    'stream: while stream.read_chunk(&mut chunk)? {
+        for i in 0..chunk.len() {
+            let t = chunk.t_ns[i];
+            if t >= end.saturating_add(RUN_LOOKAHEAD_NS) {
+                break 'stream;
+            }
+            let after = history.observe(chunk.x[i], chunk.y[i], chunk.polarity[i]);
+            while first < order.len() && spans[order[first]].1.saturating_add(RUN_LOOKAHEAD_NS) <= t
+            {
+                first += 1;
+            }
+            for &s in &order[first..] {
+                let (t0, t1) = spans[s];
+                if t0 > t {
+                    break;
+                }
+                if t < t1.saturating_add(RUN_LOOKAHEAD_NS) {
+                    read[s].0.push(chunk.x[i], chunk.y[i], t, chunk.polarity[i]);
+                    read[s].1.push(after);
+                }
+            }
+        }
+    }
+    Ok(read
+        .into_iter()
+        .zip(spans)
+        .map(|((events, after), &(t0, t1))| {
+            let late = late_run_ends(&events, &after);
+            let mut span = EventChunk::default();
+            for (i, &late) in late.iter().enumerate() {
+                let t = events.t_ns[i];
+                if t >= t0 && t < t1 && !late {
+                    span.push(events.x[i], events.y[i], t, events.polarity[i]);
+                }
+            }
+            span
+        })
+        .collect())
+}
+
 /// Appends the events of `src` with `t0 ≤ t < t1` (a filter, not a bisection: readers may
 /// deliver slightly out-of-order timestamps, which the line detector reports on its own).
 fn append_range(dst: &mut EventChunk, src: &EventChunk, t0: i64, t1: i64) {
@@ -262,5 +320,71 @@ pub fn read_scan(path: &Path) -> Result<PointCloud, SourceError> {
         crate::sources::kitti_bin::read_kitti_bin(path)
     } else {
         crate::sources::pcd::read_pcd(path)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sources::{EventFormat, Resolution};
+
+    /// Events in memory, two per chunk.
+    struct Memory {
+        events: Vec<(u16, u16, i64, bool)>,
+        next: usize,
+    }
+
+    impl EventStream for Memory {
+        fn format(&self) -> EventFormat {
+            EventFormat::Dat
+        }
+        fn resolution(&self) -> Option<Resolution> {
+            None
+        }
+        fn next_chunk(&mut self) -> Result<Option<EventChunk>, SourceError> {
+            if self.next >= self.events.len() {
+                return Ok(None);
+            }
+            let mut c = EventChunk::default();
+            for &(x, y, t, p) in self.events.iter().skip(self.next).take(2) {
+                c.push(x, y, t, p);
+            }
+            self.next += c.len();
+            Ok(Some(c))
+        }
+        fn seek(&mut self, t_ns: i64) -> Result<(), SourceError> {
+            self.next = self.events.partition_point(|e| e.2 < t_ns);
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn late_runs_are_dropped_with_the_history_from_before_the_span() {
+        const MS: i64 = 1_000_000;
+        let events = vec![
+            (0, 0, MS, false),       // pixel (0, 0) goes OFF long before the span
+            (0, 0, 100 * MS, true),  // … then an ON run inside it: its last event is late
+            (0, 0, 101 * MS, true),  //
+            (1, 0, 102 * MS, true),  // pixel (1, 0): no history, nothing is late
+            (2, 0, 50 * MS, true),   // pixel (2, 0): ON before, OFF run that goes on past the
+            (2, 0, 103 * MS, false), // span's end: its last event in the span is not the run's
+            (2, 0, 111 * MS, false), // last (in the look-ahead, not returned)
+        ];
+        let mut sorted = events.clone();
+        sorted.sort_by_key(|e| e.2);
+        let stream = |events: &[(u16, u16, i64, bool)]| Memory {
+            events: events.to_vec(),
+            next: 0,
+        };
+        let spans = [(99 * MS, 110 * MS)];
+        let out = read_event_spans_without_late_runs(&mut stream(&sorted), &spans, [4, 1])
+            .expect("reads");
+        let kept: Vec<(u16, i64)> = (0..out[0].len())
+            .map(|i| (out[0].x[i], out[0].t_ns[i]))
+            .collect();
+        assert_eq!(kept, [(0, 100 * MS), (1, 102 * MS), (2, 103 * MS)]);
+        // every event of the span when nothing is late
+        let all = read_event_spans(&mut stream(&sorted), &spans).expect("reads");
+        assert_eq!(all[0].len(), 4);
     }
 }

@@ -917,6 +917,7 @@ fn camera_stage(
             input,
             &mine,
             window_ns,
+            ev.line_detection.drop_late_runs().then_some([w, h]),
             &line_params,
             &guess_camera,
             model,

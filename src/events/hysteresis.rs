@@ -1,0 +1,121 @@
+//! The pixel's hysteresis, and which events it makes late.
+//!
+//! An event pixel keeps the log intensity of its last event as its reference. After a run of
+//! OFF events the reference sits up to one threshold above the current level, so the next ON
+//! crossing fires its first event one threshold late, and every event of that run trails the
+//! moving edge (and likewise with ON and OFF swapped). In a back-and-forth sweep most
+//! crossings follow a run of the other polarity: lines fitted to their events sit behind the
+//! edge, by 0.27 px on the simulator's step edge (`tests/sim_events.rs`), an offset that
+//! depends on the edge and its direction of motion and biases the principal point.
+//!
+//! The run's events are the crossing's threshold levels shifted by one; without the run's last
+//! event, the rest lie on the edge again (0.007 px). So: feed every event in time order to a
+//! [`PolarityHistory`] (which needs the whole stream before the window, not just the window),
+//! mark the events whose run follows the other polarity, and drop those that end their run
+//! ([`late_run_ends`]). A run of one such event is dropped whole: low-contrast edges lose
+//! crossings.
+
+use std::collections::HashMap;
+
+use crate::sources::EventChunk;
+
+/// How far past a window its events are read to find where their runs end, ns (a crossing's
+/// events span a few blur time scales, well under this).
+pub const RUN_LOOKAHEAD_NS: i64 = 5_000_000;
+
+/// The polarity of each pixel's last event, fed in time order.
+#[derive(Clone, Debug)]
+pub struct PolarityHistory {
+    width: usize,
+    height: usize,
+    /// 0: no event yet; 1: ON; 2: OFF.
+    last: Vec<u8>,
+    /// Whether the pixel's current run followed an event of the other polarity.
+    after_opposite: Vec<bool>,
+}
+
+impl PolarityHistory {
+    /// An empty history for a `width × height` sensor.
+    pub fn new(width: u32, height: u32) -> Self {
+        let n = width as usize * height as usize;
+        PolarityHistory {
+            width: width as usize,
+            height: height as usize,
+            last: vec![0; n],
+            after_opposite: vec![false; n],
+        }
+    }
+
+    /// Feeds one event; returns whether its run (the same-polarity events of its pixel in a
+    /// row, this one included) follows an event of the other polarity. Events outside the
+    /// sensor have no history: `false`.
+    pub fn observe(&mut self, x: u16, y: u16, on: bool) -> bool {
+        let (x, y) = (x as usize, y as usize);
+        if x >= self.width || y >= self.height {
+            return false;
+        }
+        let k = y * self.width + x;
+        let pol = if on { 1 } else { 2 };
+        if self.last[k] != pol {
+            self.after_opposite[k] = self.last[k] != 0;
+            self.last[k] = pol;
+        }
+        self.after_opposite[k]
+    }
+}
+
+/// Which of `events` (time order) end a run that followed the other polarity: flagged in
+/// `after_opposite` (from [`PolarityHistory::observe`]) and the pixel's next event in
+/// `events` has the other polarity, or there is none.
+pub fn late_run_ends(events: &EventChunk, after_opposite: &[bool]) -> Vec<bool> {
+    let n = events.len().min(after_opposite.len());
+    let mut next_on: HashMap<(u16, u16), bool> = HashMap::new();
+    let mut late = vec![false; n];
+    for i in (0..n).rev() {
+        let (px, on) = ((events.x[i], events.y[i]), events.polarity[i]);
+        let ends_run = next_on.get(&px).is_none_or(|&next| next != on);
+        late[i] = ends_run && after_opposite[i];
+        next_on.insert(px, on);
+    }
+    late
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn chunk(ev: &[(u16, u16, i64, bool)]) -> EventChunk {
+        let mut c = EventChunk::default();
+        for &(x, y, t, p) in ev {
+            c.push(x, y, t, p);
+        }
+        c
+    }
+
+    #[test]
+    fn only_the_last_event_of_a_run_after_the_other_polarity_is_late() {
+        // pixel (0, 0): OFF OFF | ON ON ON | ON; pixel (1, 0): ON ON (no history before)
+        let ev = chunk(&[
+            (0, 0, 1, false),
+            (0, 0, 2, false),
+            (1, 0, 3, true),
+            (0, 0, 4, true),
+            (0, 0, 5, true),
+            (1, 0, 6, true),
+            (0, 0, 7, true),
+        ]);
+        let mut h = PolarityHistory::new(2, 1);
+        let after: Vec<bool> = (0..ev.len())
+            .map(|i| h.observe(ev.x[i], ev.y[i], ev.polarity[i]))
+            .collect();
+        assert_eq!(after, [false, false, false, true, true, false, true]);
+        assert_eq!(
+            late_run_ends(&ev, &after),
+            [false, false, false, false, false, false, true]
+        );
+        // a following OFF run after the ON run is late too, and ends the ON run's history
+        assert!(h.observe(0, 0, false));
+        // events off the sensor have no history and never count as late
+        assert!(!h.observe(5, 5, true));
+    }
+}
