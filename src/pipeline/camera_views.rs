@@ -105,7 +105,9 @@ impl CameraView {
 /// Reads, detects and matches one camera's views. `instants` are `(view, t_ns)` sorted by time;
 /// `window_ns` the event window centred on each instant; `guess` the camera at its intrinsics
 /// guess (used to undistort lines for matching); `priors` a guess of `T_cam_target` per view
-/// (from another camera of the rig through the extrinsic guesses) for local matching first.
+/// (from another camera of the rig through the extrinsic guesses) for local matching first;
+/// `drop_late_runs` the sensor's resolution when the events the pixel's hysteresis makes late
+/// are to be dropped (`line_detection.drop_late_runs`), `None` to keep every event.
 #[allow(clippy::too_many_arguments)]
 pub fn camera_views(
     input: &SensorInput,
