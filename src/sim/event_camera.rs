@@ -332,10 +332,21 @@ impl EventCameraSim<'_> {
     /// spot list small: a camera sees a few per cent of a spinning lidar's returns.
     pub fn spots_in_view(&self, rig: &Trajectory, points: &[LidarPoint]) -> Vec<LaserSpot> {
         let [w, h] = self.camera.resolution();
+        // a spinning lidar fires its beams in columns: consecutive points share a time, and
+        // the pose is evaluated once per column
+        let mut pose: Option<(f64, Isometry3<f64>)> = None;
         points
             .iter()
             .filter(|p| {
-                let p_cam = self.t_cam_world(rig, p.t_s) * p.hit_world;
+                let t_cam_world = match pose {
+                    Some((t, iso)) if t == p.t_s => iso,
+                    _ => {
+                        let iso = self.t_cam_world(rig, p.t_s);
+                        pose = Some((p.t_s, iso));
+                        iso
+                    }
+                };
+                let p_cam = t_cam_world * p.hit_world;
                 self.camera.project(&p_cam.coords).is_some_and(|q| {
                     q.x >= -0.5 && q.y >= -0.5 && q.x < w as f64 - 0.5 && q.y < h as f64 - 0.5
                 })
@@ -902,10 +913,13 @@ fn crossing_order_key(c: &Crossing) -> u128 {
     ((c.pixel as u128) << 96) | ((c.t_s.max(0.0).to_bits() as u128) << 32) | c.dl.to_bits() as u128
 }
 
-/// Output order of events: time, row, column, polarity. Equal keys are equal events, so an
-/// unstable sort is deterministic.
-fn event_order_key(e: &SimEvent) -> (i64, u16, u16, bool) {
-    (e.t_ns, e.y, e.x, e.polarity)
+/// Output order of events: time, row, column, polarity, packed into one integer (the
+/// order of the tuple `(t_ns, y, x, polarity)`; the sign bit of `t_ns` flipped so that
+/// negative times sort first). Equal keys are equal events, so an unstable sort is
+/// deterministic.
+fn event_order_key(e: &SimEvent) -> u128 {
+    let t = (e.t_ns as u64) ^ (1 << 63);
+    ((t as u128) << 64) | ((e.y as u128) << 32) | ((e.x as u128) << 1) | e.polarity as u128
 }
 
 /// Sorts events by [`event_order_key`]: a counting sort into ~1000-event time buckets, then
@@ -1021,13 +1035,14 @@ mod tests {
         let mut ev: Vec<SimEvent> = (0..20_000)
             .map(|_| SimEvent {
                 t_ns: rng.random_range(-1000..50_000_000),
-                x: rng.random_range(0..4),
-                y: rng.random_range(0..4),
+                x: rng.random_range(0..4).max(rng.random_range(0..2) * 2000),
+                y: rng.random_range(0..4).max(rng.random_range(0..2) * 1000),
                 polarity: rng.random(),
             })
             .collect();
+        // the packed key orders as the tuple it packs
         let mut expect = ev.clone();
-        expect.sort_by_key(event_order_key);
+        expect.sort_by_key(|e| (e.t_ns, e.y, e.x, e.polarity));
         sort_events(&mut ev, &mut Vec::new());
         assert_eq!(ev, expect);
     }

@@ -358,14 +358,22 @@ impl Recording {
                 .floor()
                 .max(0.0) as u64;
             for b0 in (0..n).step_by(8) {
-                let sweeps: Vec<LidarSweep> = (b0..(b0 + 8).min(n))
+                // each revolution with the laser spots every camera sees of it
+                let sweeps: Vec<(LidarSweep, Vec<Vec<LaserSpot>>)> = (b0..(b0 + 8).min(n))
                     .into_par_iter()
-                    .map(|i| lidar.sweep(&self.scene, &self.rig, i))
+                    .map(|i| {
+                        let s = lidar.sweep(&self.scene, &self.rig, i);
+                        let seen = cams
+                            .iter()
+                            .map(|c| c.spots_in_view(&self.rig, &s.points))
+                            .collect();
+                        (s, seen)
+                    })
                     .collect();
-                for s in &sweeps {
-                    on_sweep(li, s)?;
-                    for (c, sp) in cams.iter().zip(spots.iter_mut()) {
-                        sp.extend(c.spots_in_view(&self.rig, &s.points));
+                for (s, seen) in sweeps {
+                    on_sweep(li, &s)?;
+                    for (sp, seen) in spots.iter_mut().zip(seen) {
+                        sp.extend(seen);
                     }
                 }
             }
