@@ -32,7 +32,7 @@ fn valid_demo_rig_exits_0_with_a_summary() {
     assert!(stdout.contains("os1 (lidar) <- simulate os1-64"));
     assert!(stdout.contains("evk4_left + evk4_right"));
     assert!(stdout.contains("target: box 0.6 x 0.4 x 0.3 m"));
-    assert!(stdout.contains("static [15.5 s, 19.5 s]: mutual_information"));
+    assert!(stdout.contains("static [15.3 s, 16.3 s]: mutual_information"));
     assert!(stdout.ends_with("ok: rig file and data are valid\n"));
     assert!(out.stderr.is_empty());
 }

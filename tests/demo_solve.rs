@@ -1,10 +1,10 @@
 //! End to end on the demo rig (simulated on first use, ~1 minute in release; cached under
 //! `$RIGCAL_CACHE`): `cargo test --release --test demo_solve -- --ignored`.
 //!
-//! Bounds are what this version reaches, measured against the simulator's truth; they guard
-//! against regressions and are the targets where those are met (k1, stereo and
-//! lidar–camera translation).
-//! Every estimated parameter must also lie within 3σ of the truth.
+//! The bounds are the issues' targets against the simulator's truth (focal 0.1 %, principal
+//! point 0.5 px, k1 0.005, stereo 0.05° and 1 mm, lidar–camera 0.1° and 5 mm), and every
+//! estimated parameter must lie within 3σ of the truth. The comments give what this version
+//! reaches.
 
 use rigcal::pipeline::{NoProgress, PipelineOptions, calibrate};
 use rigcal::report::calib_file::CalibFile;
@@ -21,7 +21,7 @@ fn pose_error(est: &CalibFile, truth: &CalibFile, a: &str, b: &str) -> (f64, f64
 }
 
 #[test]
-#[ignore = "simulates 20 s of stereo EVK4 + OS1-64 (~1 min release); run with --ignored"]
+#[ignore = "simulates 16.5 s of stereo EVK4 + OS1-64 (~1 min release); run with --ignored"]
 fn demo_rig_stereo_cameras_and_lidar_against_the_truth() {
     let rig = concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -45,7 +45,7 @@ fn demo_rig_stereo_cameras_and_lidar_against_the_truth() {
             s.or_else(|| cam.distortion_sigma.as_ref().and_then(|s| s.get(n)))
                 .expect("σ")
         };
-        // focal: 0.1 % is the target (met: this version 0.038–0.043 % in both cameras); k1: 0.005
+        // focal: 0.1 % (this version: fx +0.08 / +0.09 px, 0.006 %); k1: 0.005 (−0.0002 / −0.0015)
         assert!(
             err("fx").abs() / 1650.0 < 0.001,
             "{name} fx error {}",
@@ -57,9 +57,13 @@ fn demo_rig_stereo_cameras_and_lidar_against_the_truth() {
             err("fy")
         );
         assert!(err("k1").abs() < 0.005, "{name} k1 error {}", err("k1"));
-        // principal point: 0.5 px is the target; this version: cx +2.0/+2.5 px, cy +1.4/+1.3
-        // px (left/right), a detection bias (the same with other seeds; none with exact lines)
-        assert!(err("cx").abs() < 3.0 && err("cy").abs() < 3.0, "{name} pp");
+        // principal point: 0.5 px (this version: cx +0.09 / +0.17 px, cy −0.11 / +0.18 px)
+        assert!(
+            err("cx").abs() < 0.5 && err("cy").abs() < 0.5,
+            "{name} principal point error ({}, {}) px",
+            err("cx"),
+            err("cy")
+        );
         for n in ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"] {
             assert!(
                 err(n).abs() < 3.0 * sigma(n),
@@ -69,11 +73,11 @@ fn demo_rig_stereo_cameras_and_lidar_against_the_truth() {
             );
         }
         let (rot, trans) = pose_error(&result.calib, truth, "os1", name);
-        // lidar–camera: 0.1° and 5 mm are the targets; this version: 0.12–0.13°, 1.3 mm
-        assert!(rot < 0.15 && trans < 0.005, "os1→{name}: {rot}° {trans} m");
+        // lidar–camera: 0.1° and 5 mm (this version: 0.008° / 0.014°, 0.5 mm)
+        assert!(rot < 0.1 && trans < 0.005, "os1→{name}: {rot}° {trans} m");
     }
     let (rot, trans) = pose_error(&result.calib, truth, "evk4_left", "evk4_right");
-    // stereo: 0.05° and 1 mm are the targets (met: this version 0.015° and 0.16 mm)
+    // stereo: 0.05° and 1 mm (this version: 0.010° and 0.03 mm)
     assert!(trans < 0.001, "stereo translation {trans} m");
     assert!(rot < 0.05, "stereo rotation {rot}°");
 }

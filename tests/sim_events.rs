@@ -123,7 +123,7 @@ fn ideal(c: f64) -> EventCameraConfig {
 }
 
 #[test]
-fn moving_edge_gives_contrast_over_threshold_events_per_pixel() {
+fn moving_edge_gives_contrast_over_threshold_events_per_pixel_from_a_random_reference() {
     let cam = Pinhole::centred(300.0, [160, 120]);
     let scene = step_wall(0.2, 0.8);
     let (duration, amp) = (0.2, 0.1); // edge moves f·amp/Z = 10 px
@@ -137,26 +137,45 @@ fn moving_edge_gives_contrast_over_threshold_events_per_pixel() {
     let dl = ((0.8 * k + 0.005) / (0.2 * k + 0.005)).ln();
     let per_pixel = (dl / c).floor() as usize;
     assert!(per_pixel >= 3);
+    // Each pixel starts at a residual uniform over (−C, C) (the level of its last event before
+    // the recording is unknown), so a crossing of |ΔL| fires ⌊|ΔL|/C + u⌋ times, u uniform over
+    // (−1, 1): ⌊|ΔL|/C⌋ − 1 … ⌊|ΔL|/C⌋ + 1 times, |ΔL|/C − ½ on average.
+    let mean_per_pixel = dl / c - 0.5;
     // Edge image column: x = cx + f·(−y_edge − (−cam_y))/Z ... the camera moves +x_cam by amp, so
     // the edge moves from cx to cx − f·amp/3.
     let x0 = cam.cx;
     let x1 = cam.cx - 300.0 * amp / 3.0;
     let cols = (x1.ceil() as i64..=x0.floor() as i64).count();
-    let expected = 120 * cols * per_pixel;
+    let pixels = 120 * cols;
+    let expected = pixels as f64 * mean_per_pixel;
     let n = ev.t.len();
+    // one column of slack for the edge's end columns, and 4σ of the counts' spread (σ ≤ 0.71)
+    let slack = 120.0 * (per_pixel + 1) as f64 + 4.0 * 0.71 * (pixels as f64).sqrt();
     assert!(
-        n.abs_diff(expected) <= 120 * per_pixel,
-        "{n} events, expected {expected} ({cols} columns x 120 rows x {per_pixel}); {stats:?}"
+        (n as f64 - expected).abs() <= slack,
+        "{n} events, expected {expected:.0} ({cols} columns x 120 rows x {mean_per_pixel:.2}); \
+         {stats:?}"
     );
     // World y > 0 (bright) images left of the edge (camera x = world −y). The camera moves
     // along +x_cam, so the edge moves left and the pixels it passes go bright → dark: all OFF.
     assert!(ev.p.iter().all(|p| !*p), "all events OFF");
-    // Every pixel crossed fired exactly `per_pixel` times.
+    // Every pixel crossed fired ⌊|ΔL|/C⌋ − 1 … ⌊|ΔL|/C⌋ + 1 times, and all three counts occur.
     let mut count = vec![0usize; 160 * 120];
     for i in 0..n {
         count[ev.y[i] as usize * 160 + ev.x[i] as usize] += 1;
     }
-    assert!(count.iter().all(|c| *c == 0 || *c == per_pixel));
+    let fired: Vec<usize> = count.into_iter().filter(|c| *c > 0).collect();
+    assert!(
+        fired
+            .iter()
+            .all(|c| (per_pixel - 1..=per_pixel + 1).contains(c)),
+        "counts outside {}..={}",
+        per_pixel - 1,
+        per_pixel + 1
+    );
+    for k in per_pixel - 1..=per_pixel + 1 {
+        assert!(fired.contains(&k), "no pixel fired {k} times");
+    }
 }
 
 #[test]

@@ -39,9 +39,9 @@ pub struct SolveArgs {
     /// More detail.
     #[arg(long, short)]
     pub verbose: bool,
-    /// Views per `lines` capture at most.
-    #[arg(long, default_value_t = 60)]
-    pub max_views: usize,
+    /// Views per `lines` capture at most (default: the rig's `[solve] max_views`, else 60).
+    #[arg(long)]
+    pub max_views: Option<usize>,
     /// Write the calib file even when some sensor could not be calibrated.
     #[arg(long)]
     pub allow_incomplete: bool,
@@ -192,7 +192,7 @@ pub fn run(args: &SolveArgs) -> ExitCode {
         state: Mutex::new(None),
     };
     let options = PipelineOptions {
-        max_views: args.max_views.max(1),
+        max_views: args.max_views.map(|n| n.max(1)),
         ..PipelineOptions::default()
     };
     let result = match calibrate(&loaded, &options, &progress) {

@@ -28,6 +28,9 @@ pub struct RobustLoss {
     pub scale: Option<Spanned<f64>>,
 }
 
+/// Default of `[solve] max_views`.
+pub const DEFAULT_MAX_VIEWS: u32 = 60;
+
 /// `[solve]`. Every key is optional.
 #[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -43,6 +46,10 @@ pub struct SolveOptions {
     pub parameter_tolerance: Option<Spanned<f64>>,
     /// Most Levenberg–Marquardt iterations (≥ 1). Default 50.
     pub max_iterations: Option<Spanned<u32>>,
+    /// Views (event windows or images) per `lines` capture at most (≥ 1): more views average
+    /// more line noise and take longer (each event camera's window is detected and matched).
+    /// `rigcal solve --max-views` overrides it. Default 60.
+    pub max_views: Option<Spanned<u32>>,
     /// Wall-clock limit of the solve, seconds (> 0). Default: none.
     pub time_limit_s: Option<Spanned<f64>>,
     /// Use the captures with `use = ["mutual_information"]`: an MI refinement of each
@@ -79,6 +86,10 @@ impl SolveOptions {
     /// `max_iterations`, default 50.
     pub fn max_iterations(&self) -> u32 {
         self.max_iterations.as_ref().map_or(50, |v| **v)
+    }
+    /// `max_views`, default 60.
+    pub fn max_views(&self) -> u32 {
+        self.max_views.as_ref().map_or(DEFAULT_MAX_VIEWS, |v| **v)
     }
     /// `mutual_information`, default `false`.
     pub fn mutual_information(&self) -> bool {

@@ -15,8 +15,6 @@
 //! ([`late_run_ends`]). A run of one such event is dropped whole: low-contrast edges lose
 //! crossings.
 
-use std::collections::HashMap;
-
 use crate::sources::EventChunk;
 
 /// How far past a window its events are read to find where their runs end, ns (a crossing's
@@ -28,11 +26,13 @@ pub const RUN_LOOKAHEAD_NS: i64 = 5_000_000;
 pub struct PolarityHistory {
     width: usize,
     height: usize,
-    /// 0: no event yet; 1: ON; 2: OFF.
-    last: Vec<u8>,
-    /// Whether the pixel's current run followed an event of the other polarity.
-    after_opposite: Vec<bool>,
+    /// Per pixel, bits 0–1: the last polarity (0 no event yet, 1 ON, 2 OFF); bit 2: whether
+    /// the current run followed an event of the other polarity. One byte per pixel, so that
+    /// the whole-stream pass touches one cache line per event.
+    state: Vec<u8>,
 }
+
+const AFTER_OPPOSITE: u8 = 4;
 
 impl PolarityHistory {
     /// An empty history for a `width × height` sensor.
@@ -41,8 +41,7 @@ impl PolarityHistory {
         PolarityHistory {
             width: width as usize,
             height: height as usize,
-            last: vec![0; n],
-            after_opposite: vec![false; n],
+            state: vec![0; n],
         }
     }
 
@@ -54,13 +53,13 @@ impl PolarityHistory {
         if x >= self.width || y >= self.height {
             return false;
         }
-        let k = y * self.width + x;
+        let state = &mut self.state[y * self.width + x];
         let pol = if on { 1 } else { 2 };
-        if self.last[k] != pol {
-            self.after_opposite[k] = self.last[k] != 0;
-            self.last[k] = pol;
+        let last = *state & 3;
+        if last != pol {
+            *state = pol | if last != 0 { AFTER_OPPOSITE } else { 0 };
         }
-        self.after_opposite[k]
+        *state & AFTER_OPPOSITE != 0
     }
 }
 
@@ -69,13 +68,22 @@ impl PolarityHistory {
 /// `events` has the other polarity, or there is none.
 pub fn late_run_ends(events: &EventChunk, after_opposite: &[bool]) -> Vec<bool> {
     let n = events.len().min(after_opposite.len());
-    let mut next_on: HashMap<(u16, u16), bool> = HashMap::new();
     let mut late = vec![false; n];
+    if n == 0 {
+        return late;
+    }
+    // the polarity of each pixel's next event (0 none, 1 ON, 2 OFF), over the events' bounding box
+    let (x0, x1, y0, y1) = (0..n).fold((u16::MAX, 0, u16::MAX, 0), |(a, b, c, d), i| {
+        let (x, y) = (events.x[i], events.y[i]);
+        (a.min(x), b.max(x), c.min(y), d.max(y))
+    });
+    let width = (x1 - x0) as usize + 1;
+    let mut next = vec![0u8; width * ((y1 - y0) as usize + 1)];
     for i in (0..n).rev() {
-        let (px, on) = ((events.x[i], events.y[i]), events.polarity[i]);
-        let ends_run = next_on.get(&px).is_none_or(|&next| next != on);
-        late[i] = ends_run && after_opposite[i];
-        next_on.insert(px, on);
+        let k = (events.y[i] - y0) as usize * width + (events.x[i] - x0) as usize;
+        let pol = if events.polarity[i] { 1 } else { 2 };
+        late[i] = next[k] != pol && after_opposite[i];
+        next[k] = pol;
     }
     late
 }

@@ -4,7 +4,10 @@
 //! the view instant along the line's motion, as the observation of its model line.
 //!
 //! Windows of all views are read in one sequential pass over the recording (forward seeks);
-//! detection and matching run in parallel over views and are deterministic.
+//! detection runs in parallel over views. Matching searches from scratch only where it must
+//! (every [`ANCHOR_STRIDE`]-th view without a prior, and views with no matched neighbour in
+//! time): the search costs up to a second per view that cannot match, local association
+//! around a neighbour's pose milliseconds. Everything is deterministic.
 
 use nalgebra::{Matrix3, Vector2};
 use rayon::prelude::*;
@@ -19,10 +22,24 @@ use crate::geometry::SE3;
 use crate::geometry::camera::{Camera, CameraModel};
 use crate::init::line_matching::{MatchOptions, ObservedLine, TargetMatch, match_near, match_view};
 use crate::init::target_model::TargetModel;
+use crate::sources::EventChunk;
 
 /// Association distance when a view is matched again near the pose its track predicts,
 /// pixels.
 pub const REMATCH_SEARCH_PX: f64 = 120.0;
+
+/// Without priors from another camera, every `ANCHOR_STRIDE`-th view is matched from scratch
+/// and the others start from the pose of a matched view near in time.
+pub const ANCHOR_STRIDE: usize = 5;
+
+/// A view starts from another view's pose only when their instants are at most this far
+/// apart, ns (in a calibration sweep the target moves up to ~50 px per 100 ms; the local
+/// association searches 120 px, [`REMATCH_SEARCH_PX`]).
+pub const MAX_PRIOR_GAP_NS: i64 = 250_000_000;
+
+/// Association distance when a view is matched near the pose of a view next to it in time,
+/// pixels (tried before [`REMATCH_SEARCH_PX`]: a narrower search picks fewer wrong lines).
+pub const NEIGHBOUR_SEARCH_PX: f64 = 40.0;
 
 /// Observation points taken from each matched line (binned along it).
 pub const POINTS_PER_LINE: usize = 24;
@@ -102,36 +119,47 @@ impl CameraView {
     }
 }
 
-/// Reads, detects and matches one camera's views. `instants` are `(view, t_ns)` sorted by time;
-/// `window_ns` the event window centred on each instant; `guess` the camera at its intrinsics
-/// guess (used to undistort lines for matching); `priors` a guess of `T_cam_target` per view
-/// (from another camera of the rig through the extrinsic guesses) for local matching first;
-/// `drop_late_runs` the sensor's resolution when the events the pixel's hysteresis makes late
-/// are to be dropped (`line_detection.drop_late_runs`), `None` to keep every event.
-#[allow(clippy::too_many_arguments)]
-pub fn camera_views(
+/// The event windows of one camera's views: `instants` are `(view, t_ns)` sorted by time,
+/// `window_ns` the window centred on each instant; `drop_late_runs` the sensor's resolution
+/// when the events the pixel's hysteresis makes late are to be dropped
+/// (`line_detection.drop_late_runs`), `None` to keep every event. One sequential pass over
+/// the recording.
+pub fn read_view_windows(
     input: &SensorInput,
     instants: &[(u32, i64)],
     window_ns: i64,
     drop_late_runs: Option<[u32; 2]>,
-    params: &LineParams,
-    guess: &Camera,
-    model: &TargetModel,
-    priors: &std::collections::BTreeMap<u32, SE3>,
-    progress: &(dyn Fn(u64) + Sync),
-) -> Result<Vec<CameraView>, PipelineError> {
+) -> Result<Vec<EventChunk>, PipelineError> {
     let mut stream = open_events(input)?;
     let spans: Vec<(i64, i64)> = instants
         .iter()
         .map(|&(_, t)| (t - window_ns / 2, t + window_ns / 2))
         .collect();
-    // with the sensor's resolution when the late runs are to be dropped
-    let chunks = match drop_late_runs {
+    Ok(match drop_late_runs {
         Some(resolution) => {
             read_event_spans_without_late_runs(stream.as_mut(), &spans, resolution)?
         }
         None => read_event_spans(stream.as_mut(), &spans)?,
-    };
+    })
+}
+
+/// Detects and matches one camera's views in their event windows (`chunks`, from
+/// [`read_view_windows`], one per instant). `instants` are `(view, t_ns)` sorted by time;
+/// `window_ns` the event window centred on each instant; `guess` the camera at its
+/// intrinsics guess (used to undistort lines for matching); `priors` a guess of
+/// `T_cam_target` per view (from another camera of the rig through the extrinsic guesses)
+/// for local matching first.
+#[allow(clippy::too_many_arguments)]
+pub fn camera_views(
+    chunks: &[EventChunk],
+    instants: &[(u32, i64)],
+    window_ns: i64,
+    params: &LineParams,
+    guess: &Camera,
+    model: &TargetModel,
+    priors: &std::collections::BTreeMap<u32, SE3>,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Vec<CameraView> {
     let k = pinhole_matrix(guess);
     // a prior from another camera through the rig file's extrinsic guesses is off by the
     // guesses' error (a degree is ~30 px): search as wide as around a track prediction
@@ -139,7 +167,8 @@ pub fn camera_views(
         prior_search_px: REMATCH_SEARCH_PX,
         ..MatchOptions::default()
     };
-    let out: Vec<CameraView> = chunks
+    // detection, in parallel over views: each view with its detections as the matcher sees them
+    let detected: Vec<(CameraView, bool)> = chunks
         .par_iter()
         .zip(instants.par_iter())
         .map(|(chunk, &(view, t))| {
@@ -154,7 +183,7 @@ pub fn camera_views(
                 Err(e) => {
                     cv.failure = Some(format!("line detection: {e}"));
                     progress(1);
-                    return cv;
+                    return (cv, false);
                 }
             };
             cv.detected = lines.lines.len();
@@ -180,18 +209,114 @@ pub fn camera_views(
                 });
                 raw_points.push(pts);
             }
-            let result = match_view(&observed, model, &k, priors.get(&view), &opts);
             cv.observed = observed;
             cv.raw_points = raw_points;
-            match result {
-                Ok(m) => cv.accept(m),
-                Err(e) => cv.failure = Some(e.to_string()),
-            }
-            progress(1);
-            cv
+            (cv, true)
         })
         .collect();
-    Ok(out)
+    // matching: first, in parallel, the views with a prior from another camera by local
+    // association around it, and every ANCHOR_STRIDE-th of the others by the search from
+    // scratch; then, in time order, each view still unmatched (but an anchor's) from the pose
+    // of the nearest view in time matched so far (the previous one, or the next one of the
+    // first pass) by local association only, which costs milliseconds where the search from
+    // scratch costs up to a second; last, in parallel, from scratch, the views with no matched
+    // view within MAX_PRIOR_GAP_NS.
+    let anchor: Vec<bool> = detected
+        .iter()
+        .enumerate()
+        .map(|(i, (cv, _))| !priors.contains_key(&cv.view) && i % ANCHOR_STRIDE == 0)
+        .collect();
+    let match_one = |cv: &mut CameraView, prior: Option<&SE3>| {
+        match match_view(&cv.observed, model, &k, prior, &opts) {
+            Ok(m) => cv.accept(m),
+            Err(e) => cv.failure = Some(e.to_string()),
+        }
+        progress(1);
+    };
+    // local association around each prior in turn, first within NEIGHBOUR_SEARCH_PX, then
+    // within REMATCH_SEARCH_PX
+    let match_local = |cv: &mut CameraView, priors: &[SE3], from: &str| -> bool {
+        for prior in priors {
+            for search in [NEIGHBOUR_SEARCH_PX, REMATCH_SEARCH_PX] {
+                let opts = MatchOptions {
+                    prior_search_px: search,
+                    ..opts.clone()
+                };
+                if let Some(m) = match_near(&cv.observed, model, &k, prior, &opts) {
+                    cv.accept(m);
+                    return true;
+                }
+            }
+        }
+        cv.failure = Some(format!(
+            "the detections do not fit the target near the pose {from}"
+        ));
+        false
+    };
+    let mut out: Vec<(CameraView, bool)> = detected;
+    out.par_iter_mut()
+        .zip(anchor.par_iter())
+        .filter(|((_, ok), _)| *ok)
+        .for_each(|((cv, _), &anchor)| match priors.get(&cv.view) {
+            // a view that does not fit near the other camera's pose is done in the next pass
+            Some(prior)
+                if match_local(cv, std::slice::from_ref(prior), "from the other camera") =>
+            {
+                progress(1)
+            }
+            Some(_) => {}
+            None if anchor => match_one(cv, None),
+            None => {}
+        });
+    let first_pass: Vec<bool> = out.iter().map(|(cv, _)| cv.matched.is_some()).collect();
+    let n = out.len();
+    let mut next_first = vec![None; n + 1];
+    for i in (0..n).rev() {
+        next_first[i] = if first_pass[i] && out[i].0.matched.is_some() {
+            Some(i)
+        } else {
+            next_first[i + 1]
+        };
+    }
+    let mut previous: Option<usize> = None;
+    let mut from_scratch = vec![false; n];
+    for i in 0..n {
+        if out[i].0.matched.is_some() {
+            previous = Some(i);
+            continue;
+        }
+        if anchor[i] || !out[i].1 {
+            continue;
+        }
+        let t = out[i].0.t_ns;
+        // the previous matched view and the next one of the first pass, nearer first
+        let mut near: Vec<(i64, SE3)> = [previous, next_first[i]]
+            .into_iter()
+            .flatten()
+            .map(|j| ((out[j].0.t_ns - t).abs(), view_pose(&out[j].0)))
+            .filter(|&(gap, _)| gap <= MAX_PRIOR_GAP_NS)
+            .filter_map(|(gap, pose)| Some((gap, pose?)))
+            .collect();
+        near.sort_by_key(|&(gap, _)| gap);
+        if near.is_empty() {
+            from_scratch[i] = true;
+            continue;
+        }
+        let poses: Vec<SE3> = near.into_iter().map(|(_, pose)| pose).collect();
+        if match_local(
+            &mut out[i].0,
+            &poses,
+            "of the matched views nearest in time",
+        ) {
+            previous = Some(i);
+        }
+        progress(1);
+    }
+    out.par_iter_mut()
+        .zip(from_scratch.par_iter())
+        .filter(|(_, scratch)| **scratch)
+        .for_each(|((cv, _), _)| match_one(cv, None));
+    out.into_iter().map(|(cv, _)| cv).collect()
 }
 
 /// When every detection of `views` runs within `max_deg` of one image direction: the largest

@@ -7,6 +7,8 @@
 
 use std::path::{Path, PathBuf};
 
+use rayon::prelude::*;
+
 use crate::config::{LoadedRig, SourceKind, SourceKindName};
 use crate::sources::pointcloud::PointCloud;
 use crate::sources::{EventChunk, EventStream, SourceError};
@@ -263,8 +265,8 @@ pub fn read_event_spans_without_late_runs(
         }
     }
     Ok(read
-        .into_iter()
-        .zip(spans)
+        .into_par_iter()
+        .zip(spans.par_iter())
         .map(|((events, after), &(t0, t1))| {
             let late = late_run_ends(&events, &after);
             let mut span = EventChunk::default();

@@ -51,6 +51,7 @@ use crate::lidar::target_faces::TargetShape as LidarShape;
 use crate::plan::Plan;
 use crate::report::calib_file::CalibFile;
 use crate::solve::SolverOptions;
+use crate::sources::EventChunk;
 
 use camera_views::CameraView;
 use lidar_views::{LidarTargetView, LidarViewOptions, ViewCone};
@@ -106,8 +107,8 @@ impl Progress for NoProgress {}
 #[derive(Clone, Debug)]
 pub struct PipelineOptions {
     /// Views per `lines` capture at most (half of them at most at the lidar's target sweeps,
-    /// the rest spread evenly). Default 60.
-    pub max_views: usize,
+    /// the rest spread evenly). Default `None`: the rig's `[solve] max_views` (60 unless set).
+    pub max_views: Option<usize>,
     /// Line point noise, pixels (σ of the line-reprojection residual). Default 0.5.
     pub sigma_px: f64,
     /// Lidar range noise, metres (σ of the point-to-plane residual). Default 0.01.
@@ -153,7 +154,7 @@ pub struct StageOutputs {
 impl Default for PipelineOptions {
     fn default() -> Self {
         PipelineOptions {
-            max_views: 60,
+            max_views: None,
             sigma_px: 0.5,
             sigma_m: 0.01,
             points_per_face: 60,
@@ -297,6 +298,10 @@ pub fn calibrate_stages(
     }
 
     // 3. view instants
+    let max_views = options
+        .max_views
+        .unwrap_or(rig.solve.max_views() as usize)
+        .max(1);
     let window_ns = rig
         .event_camera
         .iter()
@@ -313,7 +318,7 @@ pub fn calibrate_stages(
         // a frame camera observes only at its image stamps: every view is taken at one
         if let Some(stamps) = &frame_stamps {
             let span = span_ns(c.span_s);
-            for (t, _) in pick_instants(span, Some(stamps), options.max_views, window_ns, 0) {
+            for (t, _) in pick_instants(span, Some(stamps), max_views, window_ns, 0) {
                 let view = instants.len() as u32;
                 let (capture, lidar_view) = (ci, None);
                 instants.push(ViewInstant {
@@ -336,7 +341,7 @@ pub fn calibrate_stages(
         // to a lidar view dropped): the cameras need views of the whole sweep, both for
         // the excitation of their intrinsics and to follow the target from view to view
         let lidar_share = if cand.is_some() {
-            options.max_views.div_ceil(2)
+            max_views.div_ceil(2)
         } else {
             0
         };
@@ -347,7 +352,7 @@ pub fn calibrate_stages(
             window_ns,
             window_ns / 2,
         );
-        let n_even = options.max_views.saturating_sub(picks.len());
+        let n_even = max_views.saturating_sub(picks.len());
         let (t0, t1) = span_ns(c.span_s);
         let spacing = (t1 - t0) / n_even.max(1) as i64;
         let even = pick_instants(span_ns(c.span_s), None, n_even, window_ns, window_ns / 2);
@@ -374,7 +379,12 @@ pub fn calibrate_stages(
 
     // 4. cameras
     let mut stages: Vec<CameraStage> = Vec::new();
-    for cam in &plan.cameras {
+    // an event camera's windows take one sequential pass over its recording: the next
+    // camera's are read while this one's lines are detected and matched
+    let read =
+        |cam: &crate::plan::CameraPlan| event_windows(loaded, &plan, cam, &inputs, &instants);
+    let mut next_windows = plan.cameras.first().and_then(read);
+    for (ci, cam) in plan.cameras.iter().enumerate() {
         // a camera after the first is matched from the first's poses moved by the rig
         // file's extrinsic guesses, when both have one: local matching is far more reliable
         // than a search from scratch when the target is half out of view
@@ -382,9 +392,18 @@ pub fn calibrate_stages(
             .first()
             .and_then(|first| prior_poses(&plan, first, &cam.name))
             .unwrap_or_default();
-        match camera_stage(
-            loaded, &plan, cam, &inputs, &instants, &model, &priors, options, progress,
-        ) {
+        let windows = next_windows.take();
+        let (stage, following) = rayon::join(
+            || {
+                camera_stage(
+                    loaded, &plan, cam, &inputs, &instants, &model, &priors, windows, options,
+                    progress,
+                )
+            },
+            || plan.cameras.get(ci + 1).and_then(read),
+        );
+        next_windows = following;
+        match stage {
             Ok(s) => stages.push(s),
             Err(why) => incomplete.push(format!("camera `{}`: {why}", cam.name)),
         }
@@ -855,6 +874,47 @@ fn view_cones(plan: &Plan, lidar: &crate::plan::LidarPlan) -> Vec<ViewCone> {
 
 /// The camera stage of one camera (see the module documentation); `Err` says why the camera
 /// could not be calibrated.
+/// The `(view, t_ns)` of the instants of the captures `cam` takes part in, in time order.
+fn camera_instants(
+    plan: &Plan,
+    cam: &crate::plan::CameraPlan,
+    instants: &[ViewInstant],
+) -> Vec<(u32, i64)> {
+    instants
+        .iter()
+        .filter(|v| plan.captures[v.capture].sensors.contains(&cam.name))
+        .map(|v| (v.view, v.t_ns))
+        .collect()
+}
+
+/// An event camera's view windows ([`camera_views::read_view_windows`]); `None` for a frame
+/// camera (or a camera the rig file does not list as an event camera).
+fn event_windows(
+    loaded: &LoadedRig,
+    plan: &Plan,
+    cam: &crate::plan::CameraPlan,
+    inputs: &inputs::Inputs,
+    instants: &[ViewInstant],
+) -> Option<Result<Vec<EventChunk>, PipelineError>> {
+    if frame_views::frame_config(loaded, &cam.name).is_some() {
+        return None;
+    }
+    let ev = loaded
+        .rig
+        .event_camera
+        .iter()
+        .find(|c| c.name.as_str() == cam.name)?;
+    let input = inputs.get(&cam.name)?;
+    let [w, h] = cam.resolution;
+    let window_ns = (ev.line_detection.window_ms() * 1e6) as i64;
+    Some(camera_views::read_view_windows(
+        input,
+        &camera_instants(plan, cam, instants),
+        window_ns,
+        ev.line_detection.drop_late_runs().then_some([w, h]),
+    ))
+}
+
 #[allow(clippy::too_many_arguments)]
 fn camera_stage(
     loaded: &LoadedRig,
@@ -864,6 +924,7 @@ fn camera_stage(
     instants: &[ViewInstant],
     model: &TargetModel,
     priors: &BTreeMap<u32, SE3>,
+    windows: Option<Result<Vec<EventChunk>, PipelineError>>,
     options: &PipelineOptions,
     progress: &dyn Progress,
 ) -> Result<CameraStage, String> {
@@ -894,11 +955,7 @@ fn camera_stage(
         .model
         .build(params.as_slice())
         .map_err(|e| format!("the guess is not a valid camera: {e}"))?;
-    let mine: Vec<(u32, i64)> = instants
-        .iter()
-        .filter(|v| plan.captures[v.capture].sensors.contains(&cam.name))
-        .map(|v| (v.view, v.t_ns))
-        .collect();
+    let mine = camera_instants(plan, cam, instants);
     progress.stage(&format!("lines {}", cam.name), Some(mine.len() as u64));
     let advance = |n| progress.advance(n);
     let mut views: Vec<CameraView> = if let Some(fc) = frame_views::frame_config(loaded, &cam.name)
@@ -913,19 +970,21 @@ fn camera_stage(
             .ok_or("neither an event nor a frame camera")?;
         let line_params = crate::events::LineParams::from_rig(w, h, &ev.line_detection);
         let window_ns = (ev.line_detection.window_ms() * 1e6) as i64;
-        camera_views::camera_views(
-            input,
+        let chunks = windows
+            .ok_or("its event windows were not read")?
+            .map_err(|e| e.to_string())?;
+        Ok(camera_views::camera_views(
+            &chunks,
             &mine,
             window_ns,
-            ev.line_detection.drop_late_runs().then_some([w, h]),
             &line_params,
             &guess_camera,
             model,
             priors,
             &advance,
-        )
+        ))
     }
-    .map_err(|e| e.to_string())?;
+    .map_err(|e: PipelineError| e.to_string())?;
     let rematched = keep_views_on_track(&mut views, &guess_camera, model, progress);
     let matched: Vec<&CameraView> = views
         .iter()

@@ -63,6 +63,7 @@
 //! and jitter offsets of the first crossings) are dropped.
 
 use nalgebra::{Isometry3, Point3, Vector2, Vector3};
+use rand::Rng;
 use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
 
@@ -313,12 +314,18 @@ impl EventCameraSim<'_> {
         let c_on = draw(c.contrast_on);
         let c_off = draw(c.contrast_off);
         let hot = choose_hot_pixels(&mut rng, self.camera.resolution(), c.hot_pixel_fraction);
+        // A pixel's reference is the level of its last event, at an unknown time before the
+        // recording: what it holds is uniform over (−C_off, C_on). Starting every pixel at 0
+        // phase-locks the thresholds of all pixels that see one surface, and every edge
+        // crossing them then fires at the same fraction of its contrast: a fixed offset per
+        // edge and motion direction that no real sensor shows.
+        let mut reference = stream(c.seed, Purpose::PixelReference, &[self.index]);
         (
             c_on.iter()
                 .zip(&c_off)
                 .map(|(&c_on, &c_off)| Pixel {
                     last_event_s: f64::NEG_INFINITY,
-                    residual: 0.0,
+                    residual: reference.random::<f32>() * (c_on + c_off) - c_off,
                     c_on,
                     c_off,
                 })

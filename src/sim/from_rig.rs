@@ -749,7 +749,7 @@ mod tests {
         let rec = recording_from_rig(&load(DEMO).rig).expect("the demo rig simulates");
         assert_eq!(rec.reference, "os1");
         assert_eq!(rec.name, "demo-stereo-evk4-os1");
-        assert_eq!((rec.duration_s, rec.seed), (20.0, 7));
+        assert_eq!((rec.duration_s, rec.seed), (16.5, 7));
         let left = &rec.event_cameras[0];
         assert_eq!(left.name, "evk4_left");
         assert_eq!(left.camera.resolution(), [1280, 720]);
@@ -807,11 +807,11 @@ mod tests {
     fn box_target_is_centred_with_its_12_edges_the_model_lines() {
         let rec = recording_from_rig(&load(DEMO).rig).expect("the demo rig simulates");
         let t = rec.scene.target_motion.pose(0.0);
-        assert!(close(&t, [2.0, 0.0, -0.15], [0.0, -20.0, 30.0]));
+        assert!(close(&t, [1.4, 0.0, -0.12], [0.0, -20.0, 30.0]));
         // T_ref_target(t) from the truth: at rest at the start and end, moving in the sweep.
         let truth = rec.truth();
         assert_eq!(truth.t_ref_target(0.0), t);
-        assert_eq!(truth.t_ref_target(17.0), t);
+        assert_eq!(truth.t_ref_target(16.0), t);
         assert!((truth.t_ref_target(7.0).translation.vector - t.translation.vector).norm() > 1e-3);
         let target_edges: Vec<_> = rec
             .scene
@@ -930,14 +930,14 @@ mod tests {
             lowest + 1e-3
         );
         assert!(hit.point.z > -1.5 + 0.5);
-        // The box is seen from the reference: its −x face at 2.0 − 0.3 m (± the yaw).
+        // The box is seen from the reference: its −x face at 1.4 − 0.3 m (± the yaw).
         let front = posed.cast(
             &Point3::origin(),
-            &Vector3::new(2.0, 0.0, -0.15),
+            &Vector3::new(1.4, 0.0, -0.12),
             0.0,
             100.0,
         );
-        assert!(front.is_some_and(|h| h.distance < 2.0 && h.distance > 1.6));
+        assert!(front.is_some_and(|h| h.distance < 1.4 && h.distance > 1.0));
     }
 
     #[test]

@@ -24,6 +24,8 @@ pub enum Purpose {
     LaserSpots = 5,
     /// Frame-camera image noise.
     ImageNoise = 6,
+    /// The reference level each event pixel holds when the recording starts.
+    PixelReference = 7,
 }
 
 /// SplitMix64 finaliser: a bijective 64-bit mixer.

@@ -29,6 +29,11 @@ pub(super) fn check_solve(c: &mut Checker<'_>, rig: &RigFile) {
     {
         c.at(v, "solve.max_iterations must be at least 1, found 0");
     }
+    if let Some(v) = &s.max_views
+        && **v == 0
+    {
+        c.at(v, "solve.max_views must be at least 1, found 0");
+    }
 }
 
 pub(super) fn check_output(c: &mut Checker<'_>, rig: &RigFile) {
