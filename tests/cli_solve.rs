@@ -102,6 +102,17 @@ fn solve_with_a_missing_recording_names_it_and_writes_nothing() {
 }
 
 #[test]
+fn solve_refuses_zero_views_as_a_usage_error() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rig = dir.path().join("two-cams.toml");
+    std::fs::write(&rig, RIG).expect("write rig");
+    let o = rigcal(&["solve", rig.to_str().expect("utf-8"), "--max-views", "0"]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(t.contains("--max-views"), "the option is named:\n{t}");
+}
+
+#[test]
 fn solve_with_unusable_recordings_says_why_for_every_camera() {
     let dir = tempfile::tempdir().expect("tempdir");
     let rig = dir.path().join("two-cams.toml");

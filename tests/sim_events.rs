@@ -515,7 +515,7 @@ fn runs_after_an_opposite_event_trail_the_edge_by_one_threshold() {
     for i in 0..n {
         chunk.push(ev.x[i], ev.y[i], ev.t[i], ev.p[i]);
     }
-    let late = late_run_ends(&chunk, &after_opposite);
+    let late = late_run_ends(&chunk, &after_opposite, 160, 120);
     let edge_x = |t: f64| {
         let p_cam = rig.pose(t).inverse() * Point3::new(3.0, 0.0, 0.0);
         cam.project(&p_cam.coords).expect("edge in front").x

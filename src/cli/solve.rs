@@ -39,8 +39,8 @@ pub struct SolveArgs {
     /// More detail.
     #[arg(long, short)]
     pub verbose: bool,
-    /// Views per `lines` capture at most (default: the rig's `[solve] max_views`, else 60).
-    #[arg(long)]
+    /// Views per `lines` capture at most, ≥ 1 (default: the rig's `[solve] max_views`, else 60).
+    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub max_views: Option<usize>,
     /// Write the calib file even when some sensor could not be calibrated.
     #[arg(long)]
@@ -192,7 +192,7 @@ pub fn run(args: &SolveArgs) -> ExitCode {
         state: Mutex::new(None),
     };
     let options = PipelineOptions {
-        max_views: args.max_views.map(|n| n.max(1)),
+        max_views: args.max_views,
         ..PipelineOptions::default()
     };
     let result = match calibrate(&loaded, &options, &progress) {

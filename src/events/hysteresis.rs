@@ -65,22 +65,25 @@ impl PolarityHistory {
 
 /// Which of `events` (time order) end a run that followed the other polarity: flagged in
 /// `after_opposite` (from [`PolarityHistory::observe`]) and the pixel's next event in
-/// `events` has the other polarity, or there is none.
-pub fn late_run_ends(events: &EventChunk, after_opposite: &[bool]) -> Vec<bool> {
+/// `events` has the other polarity, or there is none. `width × height` is the sensor; events
+/// outside it have no history and are never late.
+pub fn late_run_ends(
+    events: &EventChunk,
+    after_opposite: &[bool],
+    width: u32,
+    height: u32,
+) -> Vec<bool> {
     let n = events.len().min(after_opposite.len());
+    let (width, height) = (width as usize, height as usize);
     let mut late = vec![false; n];
-    if n == 0 {
-        return late;
-    }
-    // the polarity of each pixel's next event (0 none, 1 ON, 2 OFF), over the events' bounding box
-    let (x0, x1, y0, y1) = (0..n).fold((u16::MAX, 0, u16::MAX, 0), |(a, b, c, d), i| {
-        let (x, y) = (events.x[i], events.y[i]);
-        (a.min(x), b.max(x), c.min(y), d.max(y))
-    });
-    let width = (x1 - x0) as usize + 1;
-    let mut next = vec![0u8; width * ((y1 - y0) as usize + 1)];
+    // the polarity of each pixel's next event: 0 none, 1 ON, 2 OFF
+    let mut next = vec![0u8; width * height];
     for i in (0..n).rev() {
-        let k = (events.y[i] - y0) as usize * width + (events.x[i] - x0) as usize;
+        let (x, y) = (events.x[i] as usize, events.y[i] as usize);
+        if x >= width || y >= height {
+            continue;
+        }
+        let k = y * width + x;
         let pol = if events.polarity[i] { 1 } else { 2 };
         late[i] = next[k] != pol && after_opposite[i];
         next[k] = pol;
@@ -118,8 +121,16 @@ mod tests {
             .collect();
         assert_eq!(after, [false, false, false, true, true, false, true]);
         assert_eq!(
-            late_run_ends(&ev, &after),
+            late_run_ends(&ev, &after, 2, 1),
             [false, false, false, false, false, false, true]
+        );
+        // an event outside the sensor is never late and does not end another pixel's run
+        let mut outside = ev.clone();
+        outside.push(9, 9, 8, false);
+        let after_outside: Vec<bool> = after.iter().copied().chain([true]).collect();
+        assert_eq!(
+            late_run_ends(&outside, &after_outside, 2, 1),
+            [false, false, false, false, false, false, true, false]
         );
         // a following OFF run after the ON run is late too, and ends the ON run's history
         assert!(h.observe(0, 0, false));

@@ -5,7 +5,8 @@
 //!
 //! Windows of all views are read in one sequential pass over the recording (forward seeks);
 //! detection runs in parallel over views. Matching searches from scratch only where it must
-//! (every [`ANCHOR_STRIDE`]-th view without a prior, and views with no matched neighbour in
+//! (the views without a prior whose index is a multiple of [`ANCHOR_STRIDE`], and views
+//! with no matched neighbour in
 //! time): the search costs up to a second per view that cannot match, local association
 //! around a neighbour's pose milliseconds. Everything is deterministic.
 
@@ -28,8 +29,9 @@ use crate::sources::EventChunk;
 /// pixels.
 pub const REMATCH_SEARCH_PX: f64 = 120.0;
 
-/// Without priors from another camera, every `ANCHOR_STRIDE`-th view is matched from scratch
-/// and the others start from the pose of a matched view near in time.
+/// The views without a prior from another camera whose index is a multiple of
+/// `ANCHOR_STRIDE` are matched from scratch; the others start from the pose of a matched view
+/// near in time.
 pub const ANCHOR_STRIDE: usize = 5;
 
 /// A view starts from another view's pose only when their instants are at most this far
@@ -162,7 +164,8 @@ pub fn camera_views(
 ) -> Vec<CameraView> {
     let k = pinhole_matrix(guess);
     // a prior from another camera through the rig file's extrinsic guesses is off by the
-    // guesses' error (a degree is ~30 px): search as wide as around a track prediction
+    // guesses' error (a degree is ~30 px): local association tries NEIGHBOUR_SEARCH_PX, then
+    // as wide as around a track prediction (REMATCH_SEARCH_PX)
     let opts = MatchOptions {
         prior_search_px: REMATCH_SEARCH_PX,
         ..MatchOptions::default()
@@ -215,8 +218,8 @@ pub fn camera_views(
         })
         .collect();
     // matching: first, in parallel, the views with a prior from another camera by local
-    // association around it, and every ANCHOR_STRIDE-th of the others by the search from
-    // scratch; then, in time order, each view still unmatched (but an anchor's) from the pose
+    // association around it, and the others whose index is a multiple of ANCHOR_STRIDE by the
+    // search from scratch; then, in time order, each view still unmatched (but an anchor's) from the pose
     // of the nearest view in time matched so far (the previous one, or the next one of the
     // first pass) by local association only, which costs milliseconds where the search from
     // scratch costs up to a second; last, in parallel, from scratch, the views with no matched

@@ -268,7 +268,7 @@ pub fn read_event_spans_without_late_runs(
         .into_par_iter()
         .zip(spans.par_iter())
         .map(|((events, after), &(t0, t1))| {
-            let late = late_run_ends(&events, &after);
+            let late = late_run_ends(&events, &after, resolution[0], resolution[1]);
             let mut span = EventChunk::default();
             for (i, &late) in late.iter().enumerate() {
                 let t = events.t_ns[i];

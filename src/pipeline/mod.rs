@@ -872,8 +872,6 @@ fn view_cones(plan: &Plan, lidar: &crate::plan::LidarPlan) -> Vec<ViewCone> {
     cones
 }
 
-/// The camera stage of one camera (see the module documentation); `Err` says why the camera
-/// could not be calibrated.
 /// The `(view, t_ns)` of the instants of the captures `cam` takes part in, in time order.
 fn camera_instants(
     plan: &Plan,
@@ -915,6 +913,9 @@ fn event_windows(
     ))
 }
 
+/// The camera stage of one camera (see the module documentation); `windows` its event windows
+/// when it is an event camera (read ahead, [`event_windows`]); `Err` says why the camera could
+/// not be calibrated.
 #[allow(clippy::too_many_arguments)]
 fn camera_stage(
     loaded: &LoadedRig,
