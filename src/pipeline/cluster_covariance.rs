@@ -60,8 +60,13 @@ pub fn cluster_robust_sigma(
     }
     let mut a = DMatrix::<f64>::zeros(n, n);
     let mut b = DMatrix::<f64>::zeros(n, n);
+    // A cluster's score `g` touches only the coordinates of its blocks' variables (a few
+    // dozen of several hundred): `B += g gᵀ` over those alone, exactly the sums of the dense
+    // outer product (the rest adds zeros), without its n² work per cluster.
+    let mut g = DVector::<f64>::zeros(n);
+    let mut touched: Vec<usize> = Vec::new();
+    let mut is_touched = vec![false; n];
     for cluster in clusters {
-        let mut g = DVector::<f64>::zeros(n);
         for &bi in cluster {
             let block = problem
                 .blocks()
@@ -95,12 +100,25 @@ pub fn cluster_robust_sigma(
             for &(ja, ca, ma) in &cols {
                 let col_a = jac[ja].column(ca);
                 g[ma] += col_a.iter().zip(&r).map(|(x, y)| x * y).sum::<f64>();
+                if !is_touched[ma] {
+                    is_touched[ma] = true;
+                    touched.push(ma);
+                }
                 for &(jb, cb, mb) in &cols {
                     a[(ma, mb)] += col_a.dot(&jac[jb].column(cb));
                 }
             }
         }
-        b += &g * g.transpose();
+        for &i in &touched {
+            for &j in &touched {
+                b[(i, j)] += g[i] * g[j];
+            }
+        }
+        for &i in &touched {
+            g[i] = 0.0;
+            is_touched[i] = false;
+        }
+        touched.clear();
     }
     let chol = a
         .clone()

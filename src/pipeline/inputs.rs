@@ -236,34 +236,71 @@ pub fn read_event_spans_without_late_runs(
     let mut order: Vec<usize> = (0..spans.len()).collect();
     order.sort_by_key(|&i| spans[i]);
     let end = spans.iter().map(|s| s.1).max().unwrap_or(i64::MIN);
-    // per span: its events and their look-ahead, with the after-opposite flags
-    let mut read: Vec<(EventChunk, Vec<bool>)> = vec![Default::default(); spans.len()];
-    let mut history = PolarityHistory::new(resolution[0], resolution[1]);
-    let mut chunk = EventChunk::default();
-    let mut first = 0;
-    'stream: while stream.read_chunk(&mut chunk)? {
-        for i in 0..chunk.len() {
-            let t = chunk.t_ns[i];
-            if t >= end.saturating_add(RUN_LOOKAHEAD_NS) {
-                break 'stream;
-            }
-            let after = history.observe(chunk.x[i], chunk.y[i], chunk.polarity[i]);
-            while first < order.len() && spans[order[first]].1.saturating_add(RUN_LOOKAHEAD_NS) <= t
-            {
-                first += 1;
-            }
-            for &s in &order[first..] {
-                let (t0, t1) = spans[s];
-                if t0 > t {
-                    break;
+    let stop = end.saturating_add(RUN_LOOKAHEAD_NS);
+    // Decoding (this thread) and the per-pixel history with the split into spans (a scoped
+    // thread) run side by side, chunks passed through a short queue and recycled: the pass
+    // over the whole stream is the one sequential step of reading a camera's windows.
+    let (full_tx, full_rx) = std::sync::mpsc::sync_channel::<EventChunk>(2);
+    let (empty_tx, empty_rx) = std::sync::mpsc::channel::<EventChunk>();
+    let read = std::thread::scope(|scope| {
+        let order = &order;
+        let history_and_split = scope.spawn(move || {
+            // per span: its events and their look-ahead, with the after-opposite flags
+            let mut read: Vec<(EventChunk, Vec<bool>)> = vec![Default::default(); spans.len()];
+            let mut history = PolarityHistory::new(resolution[0], resolution[1]);
+            let mut first = 0;
+            'stream: for chunk in full_rx.iter() {
+                for i in 0..chunk.len() {
+                    let t = chunk.t_ns[i];
+                    if t >= stop {
+                        break 'stream;
+                    }
+                    let after = history.observe(chunk.x[i], chunk.y[i], chunk.polarity[i]);
+                    while first < order.len()
+                        && spans[order[first]].1.saturating_add(RUN_LOOKAHEAD_NS) <= t
+                    {
+                        first += 1;
+                    }
+                    for &s in &order[first..] {
+                        let (t0, t1) = spans[s];
+                        if t0 > t {
+                            break;
+                        }
+                        if t < t1.saturating_add(RUN_LOOKAHEAD_NS) {
+                            read[s].0.push(chunk.x[i], chunk.y[i], t, chunk.polarity[i]);
+                            read[s].1.push(after);
+                        }
+                    }
                 }
-                if t < t1.saturating_add(RUN_LOOKAHEAD_NS) {
-                    read[s].0.push(chunk.x[i], chunk.y[i], t, chunk.polarity[i]);
-                    read[s].1.push(after);
+                // the decoder may have stopped already
+                let _ = empty_tx.send(chunk);
+            }
+            read
+        });
+        let mut decoded = Ok(());
+        loop {
+            let mut chunk = empty_rx.try_recv().unwrap_or_default();
+            match stream.read_chunk(&mut chunk) {
+                Ok(true) => {
+                    // nothing after the first chunk that reaches `stop` is read, as before
+                    let last = chunk.t_ns.iter().any(|&t| t >= stop);
+                    if full_tx.send(chunk).is_err() || last {
+                        break;
+                    }
+                }
+                Ok(false) => break,
+                Err(e) => {
+                    decoded = Err(e);
+                    break;
                 }
             }
         }
-    }
+        drop(full_tx);
+        let read = history_and_split
+            .join()
+            .expect("the span split indexes only within its own vectors");
+        decoded.map(|()| read)
+    })?;
     Ok(read
         .into_par_iter()
         .zip(spans.par_iter())

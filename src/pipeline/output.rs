@@ -55,51 +55,56 @@ fn hex(b: &[u8]) -> String {
 }
 
 /// Inputs for provenance: files hashed; a folder as the hash of its files' hashes in name order.
+/// Files are hashed in parallel (the result is in input order either way).
 fn input_files(
     loaded: &LoadedRig,
     inputs: &[(String, std::path::PathBuf, bool)],
 ) -> Vec<InputFile> {
-    let mut out = Vec::new();
-    for (_, path, simulated) in inputs {
-        let shown = if *simulated {
-            format!(
-                "simulated/{}",
-                path.file_name()
-                    .map(|f| f.to_string_lossy())
-                    .unwrap_or_default()
-            )
-        } else {
-            path.strip_prefix(&loaded.base_dir)
-                .unwrap_or(path)
-                .display()
-                .to_string()
-        };
-        let hashed = if path.is_dir() {
-            let mut files: Vec<_> = std::fs::read_dir(path)
-                .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
-                .unwrap_or_default();
-            files.sort();
-            let mut h = Sha256::new();
-            let mut total = 0;
-            for f in files.iter().filter(|f| f.is_file()) {
-                if let Ok((s, n)) = sha256_file(f) {
+    use rayon::prelude::*;
+    let hashed: Vec<Option<InputFile>> = inputs
+        .par_iter()
+        .map(|(_, path, simulated)| {
+            let shown = if *simulated {
+                format!(
+                    "simulated/{}",
+                    path.file_name()
+                        .map(|f| f.to_string_lossy())
+                        .unwrap_or_default()
+                )
+            } else {
+                path.strip_prefix(&loaded.base_dir)
+                    .unwrap_or(path)
+                    .display()
+                    .to_string()
+            };
+            let hashed = if path.is_dir() {
+                let mut files: Vec<_> = std::fs::read_dir(path)
+                    .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+                    .unwrap_or_default();
+                files.sort();
+                let each: Vec<Option<(String, u64)>> = files
+                    .par_iter()
+                    .filter(|f| f.is_file())
+                    .map(|f| sha256_file(f).ok())
+                    .collect();
+                let mut h = Sha256::new();
+                let mut total = 0;
+                for (s, n) in each.into_iter().flatten() {
                     h.update(s.as_bytes());
                     total += n;
                 }
-            }
-            Some((hex(&h.finalize()), total))
-        } else {
-            sha256_file(path).ok()
-        };
-        if let Some((sha256, bytes)) = hashed {
-            out.push(InputFile {
+                Some((hex(&h.finalize()), total))
+            } else {
+                sha256_file(path).ok()
+            };
+            hashed.map(|(sha256, bytes)| InputFile {
                 path: shown,
                 sha256,
                 bytes,
-            });
-        }
-    }
-    out
+            })
+        })
+        .collect();
+    hashed.into_iter().flatten().collect()
 }
 
 /// Per camera, the warning of `init::weak_intrinsics` when its lines leave pinhole intrinsics
@@ -190,42 +195,14 @@ fn stats(sensor: &str, factor: &str, unit: &str, values: &[f64], outliers: u64) 
     }
 }
 
-/// Builds the calib file and the text summary.
-#[allow(clippy::too_many_arguments)]
-pub fn build_calibration(
-    loaded: &LoadedRig,
-    plan: &Plan,
+/// The σ of every calibration variable and the warnings of the analysis (weakly observed
+/// intrinsics, observability, why no σ could be given).
+#[allow(clippy::type_complexity)]
+fn parameter_sigmas(
     graph: &RigGraph,
     solution: &GraphSolution,
-    stages: &[CameraStage],
-    rig_init: &RigInit,
-    incomplete: Vec<String>,
-    mut warnings: Vec<String>,
-    truth: Option<CalibFile>,
-    input_paths: &[(String, std::path::PathBuf, bool)],
-) -> Result<Calibration, PipelineError> {
-    let rig_sha256 = hex(&Sha256::digest(loaded.text.as_bytes()));
-    let provenance = Provenance {
-        rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
-        rig_file: loaded
-            .path
-            .file_name()
-            .map(|f| f.to_string_lossy().to_string())
-            .unwrap_or_default(),
-        rig_sha256,
-        truth: false,
-        inputs: input_files(loaded, input_paths),
-        captures: plan
-            .captures
-            .iter()
-            .map(|c| CaptureSpan {
-                name: c.name.clone(),
-                span_s: c.span_s,
-            })
-            .collect(),
-    };
-    let mut calib = CalibFile::new(&plan.rig, &plan.reference, provenance);
-
+) -> Result<(Option<super::cluster_covariance::Sigmas>, Vec<String>), PipelineError> {
+    let mut warnings = Vec::new();
     // σ of every calibration variable: cluster-robust, one cluster per line (its points share
     // the line's errors) and per lidar point (`cluster_covariance`); the usual covariance is
     // still computed for its rank check, which names unconstrained parameters
@@ -261,13 +238,58 @@ pub fn build_calibration(
             None
         }
     };
-    let sigma = |k: &Key| -> Option<Vec<f64>> {
-        sigmas.as_ref()?.get(k).map(|s| s.iter().copied().collect())
-    };
     match observability(problem, &ObservabilityOptions::default()) {
         Ok(o) => warnings.extend(o.warnings()),
         Err(e) => warnings.push(format!("observability could not be analysed: {e}")),
     }
+    Ok((sigmas, warnings))
+}
+
+/// Builds the calib file and the text summary.
+#[allow(clippy::too_many_arguments)]
+pub fn build_calibration(
+    loaded: &LoadedRig,
+    plan: &Plan,
+    graph: &RigGraph,
+    solution: &GraphSolution,
+    stages: &[CameraStage],
+    rig_init: &RigInit,
+    incomplete: Vec<String>,
+    mut warnings: Vec<String>,
+    truth: Option<CalibFile>,
+    input_paths: &[(String, std::path::PathBuf, bool)],
+) -> Result<Calibration, PipelineError> {
+    // the inputs are hashed (I/O and SHA-256 of every recording) while the σ are computed
+    let (hashed_inputs, analysed) = rayon::join(
+        || input_files(loaded, input_paths),
+        || parameter_sigmas(graph, solution),
+    );
+    let (sigmas, analysis_warnings) = analysed?;
+    warnings.extend(analysis_warnings);
+    let rig_sha256 = hex(&Sha256::digest(loaded.text.as_bytes()));
+    let provenance = Provenance {
+        rigcal_version: env!("CARGO_PKG_VERSION").to_string(),
+        rig_file: loaded
+            .path
+            .file_name()
+            .map(|f| f.to_string_lossy().to_string())
+            .unwrap_or_default(),
+        rig_sha256,
+        truth: false,
+        inputs: hashed_inputs,
+        captures: plan
+            .captures
+            .iter()
+            .map(|c| CaptureSpan {
+                name: c.name.clone(),
+                span_s: c.span_s,
+            })
+            .collect(),
+    };
+    let mut calib = CalibFile::new(&plan.rig, &plan.reference, provenance);
+    let sigma = |k: &Key| -> Option<Vec<f64>> {
+        sigmas.as_ref()?.get(k).map(|s| s.iter().copied().collect())
+    };
 
     for c in &graph.cameras {
         let p = c.params.as_slice();

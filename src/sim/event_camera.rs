@@ -69,7 +69,8 @@ use rayon::prelude::*;
 
 use super::camera_model::{CameraProjection, fov_tangents};
 use super::event_noise::{
-    HotPixel, SimEvent, background_activity, choose_hot_pixels, hot_pixel_events, to_ns,
+    HotPixel, SimEvent, background_activity, ceil_to_i64, choose_hot_pixels, floor_to_i64,
+    hot_pixel_events, to_ns,
 };
 use super::lidar::LidarPoint;
 use super::scene::{PosedScene, Scene, SceneEdge};
@@ -489,10 +490,10 @@ impl EventCameraSim<'_> {
             let total = r0 + dl;
             let (thr, n, on) = if dl > 0.0 {
                 let thr = px.c_on as f64;
-                (thr, (total / thr).floor().max(0.0) as u64, true)
+                (thr, floor_to_i64(total / thr).max(0) as u64, true)
             } else {
                 let thr = px.c_off as f64;
-                (thr, (-total / thr).floor().max(0.0) as u64, false)
+                (thr, floor_to_i64(-total / thr).max(0) as u64, false)
             };
             for m in 1..=n {
                 let level = if on {
@@ -872,8 +873,8 @@ impl EventCameraSim<'_> {
                             continue;
                         }
                         let (lo, hi) = if c0 < c1 { (c0, c1) } else { (c1, c0) };
-                        let k_lo = lo.ceil().max(0.0) as i64;
-                        let k_hi = (hi.ceil() as i64 - 1).min(nc as i64 - 1);
+                        let k_lo = ceil_to_i64(lo).max(0);
+                        let k_hi = (ceil_to_i64(hi) - 1).min(nc as i64 - 1);
                         if k_lo > k_hi {
                             continue;
                         }
@@ -940,9 +941,15 @@ fn sort_events(events: &mut Vec<SimEvent>, scratch: &mut Vec<SimEvent>) {
     let (lo, hi) = events.iter().fold((i64::MAX, i64::MIN), |(a, b), e| {
         (a.min(e.t_ns), b.max(e.t_ns))
     });
-    let buckets = n / 1024 + 1;
-    let width = ((hi - lo) as u64 / buckets as u64 + 1) as i64;
-    let bucket = |e: &SimEvent| ((e.t_ns - lo) / width) as usize;
+    // Bucket widths are a power of two (a shift, not a division per event), at least the
+    // span over ~n/1024 buckets; each bucket is sorted whole, so the widths do not change
+    // the result.
+    let target = ((hi - lo) as u64 / (n / 1024 + 1) as u64 + 1)
+        .checked_next_power_of_two()
+        .unwrap_or(1 << 63);
+    let shift = target.trailing_zeros();
+    let buckets = ((hi - lo) as u64 >> shift) as usize + 1;
+    let bucket = |e: &SimEvent| ((e.t_ns - lo) as u64 >> shift) as usize;
     let mut start = vec![0usize; buckets + 1];
     for e in events.iter() {
         start[bucket(e) + 1] += 1;

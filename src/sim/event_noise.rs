@@ -58,9 +58,44 @@ pub fn choose_hot_pixels(
         .collect()
 }
 
-/// Seconds to integer nanoseconds.
+/// Seconds to integer nanoseconds (rounded half away from zero, as `f64::round`).
 pub fn to_ns(t_s: f64) -> i64 {
-    (t_s * 1e9).round() as i64
+    round_to_i64(t_s * 1e9)
+}
+
+/// `x.round() as i64`, without the libm call the baseline x86-64 target makes for `round`
+/// (it has no rounding instruction before SSE4.1; this is on the per-event path). Exact:
+/// below 2^52 `x - trunc(x)` is computed without rounding error; larger magnitudes are
+/// already integers; NaN gives 0 and ±∞ saturate, as the `as` cast does.
+#[inline]
+pub fn round_to_i64(x: f64) -> i64 {
+    if !(x.abs() < 4_503_599_627_370_496.0) {
+        return x as i64; // |x| ≥ 2^52 (an integer), ±∞ or NaN
+    }
+    let i = x as i64;
+    let frac = x - i as f64;
+    // Branch-free: the fraction's sign is random on the event path.
+    i + (frac >= 0.5) as i64 - (frac <= -0.5) as i64
+}
+
+/// `x.floor() as i64` without the libm call (see [`round_to_i64`]); exact, saturating.
+#[inline]
+pub fn floor_to_i64(x: f64) -> i64 {
+    if !(x.abs() < 4_503_599_627_370_496.0) {
+        return x as i64;
+    }
+    let i = x as i64;
+    i - ((i as f64) > x) as i64
+}
+
+/// `x.ceil() as i64` without the libm call (see [`round_to_i64`]); exact, saturating.
+#[inline]
+pub fn ceil_to_i64(x: f64) -> i64 {
+    if !(x.abs() < 4_503_599_627_370_496.0) {
+        return x as i64;
+    }
+    let i = x as i64;
+    i + ((i as f64) < x) as i64
 }
 
 fn poisson(rng: &mut ChaCha8Rng, mean: f64) -> u64 {
@@ -118,4 +153,55 @@ pub fn hot_pixel_events(
         total += n;
     }
     total
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// The fast roundings agree with `f64::round`/`f64::ceil` then `as i64` everywhere: at
+    /// halves, near integers, at the 2^52 boundary, on huge, infinite and NaN inputs, and on
+    /// random values over many magnitudes.
+    #[test]
+    fn fast_roundings_equal_the_library_ones() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            -2.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+            1.0 - f64::EPSILON,
+            -1.0 + f64::EPSILON,
+            4_503_599_627_370_495.5,
+            -4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            9.3e18,
+            -9.3e18,
+            1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+        ];
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..200_000 {
+            let mag = 10f64.powf(rng.random_range(-3.0..16.0));
+            let x: f64 = rng.random_range(-1.0..1.0) * mag;
+            xs.push(x);
+            xs.push(x.round() + 0.5);
+            xs.push(x.floor());
+        }
+        for &x in &xs {
+            assert_eq!(round_to_i64(x), x.round() as i64, "round({x:e})");
+            assert_eq!(ceil_to_i64(x), x.ceil() as i64, "ceil({x:e})");
+            assert_eq!(floor_to_i64(x), x.floor() as i64, "floor({x:e})");
+        }
+    }
 }
