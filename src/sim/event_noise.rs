@@ -69,7 +69,7 @@ pub fn to_ns(t_s: f64) -> i64 {
 /// already integers; NaN gives 0 and ±∞ saturate, as the `as` cast does.
 #[inline]
 pub fn round_to_i64(x: f64) -> i64 {
-    if !(x.abs() < 4_503_599_627_370_496.0) {
+    if x.is_nan() || x.abs() >= 4_503_599_627_370_496.0 {
         return x as i64; // |x| ≥ 2^52 (an integer), ±∞ or NaN
     }
     let i = x as i64;
@@ -81,7 +81,7 @@ pub fn round_to_i64(x: f64) -> i64 {
 /// `x.floor() as i64` without the libm call (see [`round_to_i64`]); exact, saturating.
 #[inline]
 pub fn floor_to_i64(x: f64) -> i64 {
-    if !(x.abs() < 4_503_599_627_370_496.0) {
+    if x.is_nan() || x.abs() >= 4_503_599_627_370_496.0 {
         return x as i64;
     }
     let i = x as i64;
@@ -91,7 +91,7 @@ pub fn floor_to_i64(x: f64) -> i64 {
 /// `x.ceil() as i64` without the libm call (see [`round_to_i64`]); exact, saturating.
 #[inline]
 pub fn ceil_to_i64(x: f64) -> i64 {
-    if !(x.abs() < 4_503_599_627_370_496.0) {
+    if x.is_nan() || x.abs() >= 4_503_599_627_370_496.0 {
         return x as i64;
     }
     let i = x as i64;
