@@ -932,6 +932,11 @@ fn event_order_key(e: &SimEvent) -> u128 {
 
 /// Sorts events by [`event_order_key`]: a counting sort into ~1000-event time buckets, then
 /// a small sort per bucket (cache-friendly; the input is nearly time-ordered anyway).
+///
+/// A block's events span well under 2³¹ ns, so each event packs into one `u64` that is
+/// itself the event — `(t − t_min) · 2³³ + y · 2¹⁷ + x · 2 + polarity` — and the sort moves
+/// 8-byte integers instead of comparing 128-bit keys of 16-byte structs; the order is the
+/// same (the packing is monotone in the tuple). Wider spans take the general path.
 fn sort_events(events: &mut Vec<SimEvent>, scratch: &mut Vec<SimEvent>) {
     let n = events.len();
     if n < 4096 {
@@ -941,16 +946,53 @@ fn sort_events(events: &mut Vec<SimEvent>, scratch: &mut Vec<SimEvent>) {
     let (lo, hi) = events.iter().fold((i64::MAX, i64::MIN), |(a, b), e| {
         (a.min(e.t_ns), b.max(e.t_ns))
     });
+    let span = hi.abs_diff(lo);
     // Bucket widths are a power of two (a shift, not a division per event), at least the
     // span over ~n/1024 buckets; each bucket is sorted whole, so the widths do not change
     // the result.
-    let target = ((hi - lo) as u64 / (n / 1024 + 1) as u64 + 1)
+    let target = (span / (n / 1024 + 1) as u64 + 1)
         .checked_next_power_of_two()
         .unwrap_or(1 << 63);
     let shift = target.trailing_zeros();
-    let buckets = ((hi - lo) as u64 >> shift) as usize + 1;
-    let bucket = |e: &SimEvent| ((e.t_ns - lo) as u64 >> shift) as usize;
+    let buckets = (span >> shift) as usize + 1;
     let mut start = vec![0usize; buckets + 1];
+    if span < 1 << 31 {
+        const T_SHIFT: u32 = 33;
+        let pack = |e: &SimEvent| {
+            ((e.t_ns - lo) as u64) << T_SHIFT
+                | (e.y as u64) << 17
+                | (e.x as u64) << 1
+                | e.polarity as u64
+        };
+        let bucket = |k: u64| (k >> (T_SHIFT + shift)) as usize;
+        let keys: Vec<u64> = events.iter().map(pack).collect();
+        for &k in &keys {
+            start[bucket(k) + 1] += 1;
+        }
+        for b in 0..buckets {
+            start[b + 1] += start[b];
+        }
+        let mut sorted = vec![0u64; n];
+        let mut fill = start.clone();
+        for &k in &keys {
+            let b = bucket(k);
+            sorted[fill[b]] = k;
+            fill[b] += 1;
+        }
+        for b in 0..buckets {
+            sorted[start[b]..start[b + 1]].sort_unstable();
+        }
+        for (e, &k) in events.iter_mut().zip(&sorted) {
+            *e = SimEvent {
+                t_ns: lo + (k >> T_SHIFT) as i64,
+                y: (k >> 17) as u16,
+                x: (k >> 1) as u16,
+                polarity: k & 1 == 1,
+            };
+        }
+        return;
+    }
+    let bucket = |e: &SimEvent| (e.t_ns.abs_diff(lo) >> shift) as usize;
     for e in events.iter() {
         start[bucket(e) + 1] += 1;
     }
@@ -1059,6 +1101,21 @@ mod tests {
         expect.sort_by_key(|e| (e.t_ns, e.y, e.x, e.polarity));
         sort_events(&mut ev, &mut Vec::new());
         assert_eq!(ev, expect);
+        // spans beyond the packed path's 2^31 ns, and full-range coordinates on it
+        for (span, max_xy) in [(1_i64 << 40, 7), (40_000_000, u16::MAX)] {
+            let mut ev: Vec<SimEvent> = (0..20_000)
+                .map(|_| SimEvent {
+                    t_ns: rng.random_range(-span / 2..span / 2),
+                    x: rng.random_range(0..=max_xy),
+                    y: rng.random_range(0..=max_xy),
+                    polarity: rng.random(),
+                })
+                .collect();
+            let mut expect = ev.clone();
+            expect.sort_by_key(|e| (e.t_ns, e.y, e.x, e.polarity));
+            sort_events(&mut ev, &mut Vec::new());
+            assert_eq!(ev, expect, "span {span} ns");
+        }
     }
 
     #[test]
