@@ -367,10 +367,11 @@ mod tests {
     use super::*;
     use crate::sources::{EventFormat, Resolution};
 
-    /// Events in memory, two per chunk.
+    /// Events in memory, two per chunk; reading past `fail_at` events is an error.
     struct Memory {
         events: Vec<(u16, u16, i64, bool)>,
         next: usize,
+        fail_at: usize,
     }
 
     impl EventStream for Memory {
@@ -381,6 +382,13 @@ mod tests {
             None
         }
         fn next_chunk(&mut self) -> Result<Option<EventChunk>, SourceError> {
+            if self.next >= self.fail_at {
+                return Err(SourceError::Corrupt {
+                    path: "memory".into(),
+                    offset: self.next as u64,
+                    what: "a bad block".into(),
+                });
+            }
             if self.next >= self.events.len() {
                 return Ok(None);
             }
@@ -414,6 +422,7 @@ mod tests {
         let stream = |events: &[(u16, u16, i64, bool)]| Memory {
             events: events.to_vec(),
             next: 0,
+            fail_at: usize::MAX,
         };
         let spans = [(99 * MS, 110 * MS)];
         let out = read_event_spans_without_late_runs(&mut stream(&sorted), &spans, [4, 1])
@@ -425,5 +434,47 @@ mod tests {
         // every event of the span when nothing is late
         let all = read_event_spans(&mut stream(&sorted), &spans).expect("reads");
         assert_eq!(all[0].len(), 4);
+    }
+
+    /// The whole-stream pass (decoding on one thread, history and split on another) hands a
+    /// read error back, and reads nothing after the chunk that reaches the last span's
+    /// look-ahead: data beyond it, even bad data, is never touched.
+    #[test]
+    fn the_whole_stream_pass_reports_errors_and_stops_at_the_last_span() {
+        const MS: i64 = 1_000_000;
+        let events: Vec<(u16, u16, i64, bool)> = (0..400)
+            .map(|i| ((i % 3) as u16, 0, i * MS, i % 3 == 0))
+            .collect();
+        let spans = [(10 * MS, 30 * MS), (100 * MS, 120 * MS)];
+        // stop = 120 ms + look-ahead; the stream fails well after it
+        let stop = 120 * MS + crate::events::hysteresis::RUN_LOOKAHEAD_NS;
+        let first_beyond = events
+            .iter()
+            .position(|e| e.2 >= stop)
+            .expect("events past stop");
+        let mut ok = Memory {
+            events: events.clone(),
+            next: 0,
+            fail_at: first_beyond + 2,
+        };
+        let out = read_event_spans_without_late_runs(&mut ok, &spans, [3, 1]).expect("reads");
+        assert_eq!(out.len(), 2);
+        assert!(ok.next <= first_beyond + 2, "read {} events", ok.next);
+        // one polarity per pixel: nothing is late, every event of each span is kept
+        for (chunk, &(t0, t1)) in out.iter().zip(&spans) {
+            let want: Vec<i64> = (t0 / MS..t1 / MS).map(|i| i * MS).collect();
+            assert_eq!(chunk.t_ns, want);
+        }
+        // an error before the last span is returned, not swallowed
+        let mut bad = Memory {
+            events,
+            next: 0,
+            fail_at: 110,
+        };
+        let err = read_event_spans_without_late_runs(&mut bad, &spans, [3, 1]);
+        assert!(
+            matches!(err, Err(SourceError::Corrupt { offset: 110, .. })),
+            "{err:?}"
+        );
     }
 }
