@@ -964,6 +964,7 @@ fn sort_events(events: &mut Vec<SimEvent>, scratch: &mut Vec<SimEvent>) {
                 | (e.x as u64) << 1
                 | e.polarity as u64
         };
+        // n ≥ 4096 and span < 2³¹ give a width ≤ 2²⁹: the shift stays below 64
         let bucket = |k: u64| (k >> (T_SHIFT + shift)) as usize;
         let keys: Vec<u64> = events.iter().map(pack).collect();
         for &k in &keys {
