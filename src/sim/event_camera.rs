@@ -955,34 +955,26 @@ fn sort_events(events: &mut Vec<SimEvent>, scratch: &mut Vec<SimEvent>) {
         .unwrap_or(1 << 63);
     let shift = target.trailing_zeros();
     let buckets = (span >> shift) as usize + 1;
-    let mut start = vec![0usize; buckets + 1];
     if span < 1 << 31 {
         const T_SHIFT: u32 = 33;
-        let pack = |e: &SimEvent| {
-            ((e.t_ns - lo) as u64) << T_SHIFT
-                | (e.y as u64) << 17
-                | (e.x as u64) << 1
-                | e.polarity as u64
-        };
+        let keys: Vec<u64> = events
+            .iter()
+            .map(|e| {
+                ((e.t_ns - lo) as u64) << T_SHIFT
+                    | (e.y as u64) << 17
+                    | (e.x as u64) << 1
+                    | e.polarity as u64
+            })
+            .collect();
+        let mut sorted = Vec::new();
         // n ≥ 4096 and span < 2³¹ give a width ≤ 2²⁹: the shift stays below 64
-        let bucket = |k: u64| (k >> (T_SHIFT + shift)) as usize;
-        let keys: Vec<u64> = events.iter().map(pack).collect();
-        for &k in &keys {
-            start[bucket(k) + 1] += 1;
-        }
-        for b in 0..buckets {
-            start[b + 1] += start[b];
-        }
-        let mut sorted = vec![0u64; n];
-        let mut fill = start.clone();
-        for &k in &keys {
-            let b = bucket(k);
-            sorted[fill[b]] = k;
-            fill[b] += 1;
-        }
-        for b in 0..buckets {
-            sorted[start[b]..start[b + 1]].sort_unstable();
-        }
+        bucket_sort(
+            &keys,
+            buckets,
+            |&k| (k >> (T_SHIFT + shift)) as usize,
+            |b| b.sort_unstable(),
+            &mut sorted,
+        );
         for (e, &k) in events.iter_mut().zip(&sorted) {
             *e = SimEvent {
                 t_ns: lo + (k >> T_SHIFT) as i64,
@@ -993,25 +985,46 @@ fn sort_events(events: &mut Vec<SimEvent>, scratch: &mut Vec<SimEvent>) {
         }
         return;
     }
-    let bucket = |e: &SimEvent| (e.t_ns.abs_diff(lo) >> shift) as usize;
-    for e in events.iter() {
-        start[bucket(e) + 1] += 1;
+    bucket_sort(
+        events,
+        buckets,
+        |e| (e.t_ns.abs_diff(lo) >> shift) as usize,
+        |b| b.sort_unstable_by_key(event_order_key),
+        scratch,
+    );
+    std::mem::swap(events, scratch);
+}
+
+/// Counting sort of `items` into `buckets` ordered buckets (`bucket` must be monotone in the
+/// order), then `sort` on each bucket; the result goes to `out`.
+fn bucket_sort<T: Copy>(
+    items: &[T],
+    buckets: usize,
+    bucket: impl Fn(&T) -> usize,
+    sort: impl Fn(&mut [T]),
+    out: &mut Vec<T>,
+) {
+    let mut start = vec![0usize; buckets + 1];
+    for it in items {
+        start[bucket(it) + 1] += 1;
     }
     for b in 0..buckets {
         start[b + 1] += start[b];
     }
-    scratch.clear();
-    scratch.resize(n, events[0]);
+    out.clear();
+    let Some(&first) = items.first() else {
+        return;
+    };
+    out.resize(items.len(), first);
     let mut fill = start.clone();
-    for e in events.iter() {
-        let b = bucket(e);
-        scratch[fill[b]] = *e;
+    for it in items {
+        let b = bucket(it);
+        out[fill[b]] = *it;
         fill[b] += 1;
     }
     for b in 0..buckets {
-        scratch[start[b]..start[b + 1]].sort_unstable_by_key(event_order_key);
+        sort(&mut out[start[b]..start[b + 1]]);
     }
-    std::mem::swap(events, scratch);
 }
 
 /// A clipped scene edge cut into `n` pieces (`n + 1` points) between edge parameters `l0`
