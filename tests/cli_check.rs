@@ -270,3 +270,38 @@ fn data_sources_resolve_relative_to_the_rig_file() {
         assert!(stderr.contains(want), "missing `{want}` in\n{stderr}");
     }
 }
+
+/// A reader that stops early (`rigcal simulate rig.toml | head -1`): standard output is a pipe
+/// whose read end is already closed, so every write fails (EPIPE). No command panics; those
+/// whose printout is a summary finish with their own exit code, and `schema`, whose printout
+/// is its product, reports the failed write (exit 2).
+#[test]
+fn a_closed_stdout_pipe_is_not_a_panic() {
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let out_dir = dir.path().join("sim");
+    let out_dir = out_dir.to_str().expect("a UTF-8 path");
+    let simulate = ["simulate", DEMO, "--duration-s", "0.05", "--out", out_dir];
+    let cases: [(&[&str], i32); 4] = [
+        (&simulate, 0),
+        (&["plan", DEMO], 0),
+        (&["check", DEMO], 0),
+        (&["schema"], 2),
+    ];
+    for (args, code) in cases {
+        let (reader, writer) = std::io::pipe().expect("a pipe");
+        drop(reader);
+        let out = Command::new(env!("CARGO_BIN_EXE_rigcal"))
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(writer)
+            .stderr(std::process::Stdio::piped())
+            .output()
+            .expect("run rigcal");
+        let stderr = text(&out.stderr);
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        assert_eq!(out.status.code(), Some(code), "{args:?}: {stderr}");
+        if code == 2 {
+            assert!(stderr.contains("cannot write the schema"), "{stderr}");
+        }
+    }
+}

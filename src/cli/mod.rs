@@ -1,6 +1,31 @@
 //! Command-line interface: clap definitions, dispatch, error rendering and exit codes.
 //!
 //! Exit codes: 0 success, 1 invalid rig or data, 2 usage or I/O error.
+//!
+//! Standard output may be a pipe that closes early (`rigcal inspect x.raw | head -1`): the
+//! `print!`/`println!` of every command go through the macros below, which drop what cannot
+//! be written instead of panicking as the standard ones do, so the command still finishes its
+//! work (e.g. writes its output files) and returns its own exit code.
+
+/// `print!` that ignores a failed write to standard output (a closed pipe).
+macro_rules! print {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout(), $($arg)*);
+    }};
+}
+
+/// `println!` that ignores a failed write to standard output (a closed pipe).
+macro_rules! println {
+    () => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout());
+    }};
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
 
 mod detect;
 mod diff;

@@ -105,7 +105,15 @@ fn from_rig_file(
 
 fn print_summary(s: &RecordingSummary) {
     for (name, st) in &s.event_cameras {
-        println!("{name}: {} events", st.emitted);
+        println!(
+            "{name}: {} events (edges {}, laser spots {}, background {}, hot pixels {}; {} suppressed by the refractory period)",
+            st.emitted,
+            st.edge_events,
+            st.laser_events,
+            st.background_events,
+            st.hot_pixel_events,
+            st.refractory_suppressed
+        );
     }
     for (name, sweeps, points) in &s.lidars {
         println!("{name}: {sweeps} revolutions, {points} points");

@@ -34,7 +34,7 @@ use crate::config::{RigFile, Target};
 
 /// Version of the cache layout and of the simulator's output; part of every key. Bump it when
 /// the simulator's output for the same inputs changes.
-pub const SIM_FORMAT_VERSION: u32 = 3;
+pub const SIM_FORMAT_VERSION: u32 = 4;
 
 /// A simulated recording in the cache.
 #[derive(Clone, Debug, PartialEq, Eq)]

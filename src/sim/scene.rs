@@ -224,7 +224,10 @@ impl Scene {
     /// (z up, floor at z = 0): a low-contrast checkered floor (1 m squares, reflectivity 0.3),
     /// a uniform ceiling, three walls with stripes of different contrast and, on the +x wall,
     /// four painted background lines (two horizontal 0.6 m above the floor and 0.8 m below the
-    /// ceiling, two vertical at a quarter and 0.7 of the wall's width) of reflectivity 0.4.
+    /// ceiling, two vertical at a quarter and 0.7 of the wall's width) of albedo 0.35 on the
+    /// wall's 0.6 (grey tape: about 2 events per pixel as an edge passes; black tape at 0.15
+    /// made 5–6, and these four lines were then half of all events in the demo recording) and
+    /// lidar reflectivity 0.4.
     pub fn add_furnished_room(&mut self, t_world_room: Isometry3<f64>, size: [f64; 3]) {
         let [_, sy, sz] = size;
         let stripes = |period, width, bg, fg| {
@@ -239,7 +242,7 @@ impl Scene {
         };
         let lines = Material::textured(Texture::Lines {
             background: 0.6,
-            ink: 0.15,
+            ink: 0.35,
             lines: vec![
                 PaintedLine {
                     a: [0.5, 0.6],
