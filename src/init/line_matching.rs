@@ -698,10 +698,10 @@ pub fn match_view(
     opts: &MatchOptions,
 ) -> Result<TargetMatch, MatchError> {
     let view = View::new(obs, model, k, opts)?;
-    if let Some(prior) = prior {
-        if let Some(c) = match_local(&view, prior, &BTreeMap::new(), opts) {
-            return Ok(view.to_match(&c, obs));
-        }
+    if let Some(prior) = prior
+        && let Some(c) = match_local(&view, prior, &BTreeMap::new(), opts)
+    {
+        return Ok(view.to_match(&c, obs));
     }
     let c = match_from_scratch(&view, opts)?;
     Ok(view.to_match(&c, obs))
@@ -739,13 +739,13 @@ fn match_local(
         let (_, mut pairs) = view.associate(&segments, tol, opts.overlap_margin_px);
         // Track identities override the nearest line when still plausible.
         for p in pairs.iter_mut() {
-            if let Some(&j) = forced.get(&p.0) {
-                if let Some(seg) = &segments[j] {
-                    let o = &view.obs[p.0];
-                    let d = distance(seg, &o.a).max(distance(seg, &o.b));
-                    if d < wide {
-                        *p = (p.0, j, d);
-                    }
+            if let Some(&j) = forced.get(&p.0)
+                && let Some(seg) = &segments[j]
+            {
+                let o = &view.obs[p.0];
+                let d = distance(seg, &o.a).max(distance(seg, &o.b));
+                if d < wide {
+                    *p = (p.0, j, d);
                 }
             }
         }

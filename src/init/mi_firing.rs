@@ -216,12 +216,10 @@ mod tests {
                     let s = 4.0 * (a - 0.5);
                     (Vector3::new(s * turn.cos(), y, 3.0 + s * turn.sin()), false)
                 };
-                if first {
-                    if let Some(q) = camera.project(&pc) {
-                        let (u, v) = (q.x.round(), q.y.round());
-                        if u >= 0.0 && v >= 0.0 && (u as usize) < w && (v as usize) < h {
-                            map.data[v as usize * w + u as usize] = 1.0;
-                        }
+                if first && let Some(q) = camera.project(&pc) {
+                    let (u, v) = (q.x.round(), q.y.round());
+                    if u >= 0.0 && v >= 0.0 && (u as usize) < w && (v as usize) < h {
+                        map.data[v as usize * w + u as usize] = 1.0;
                     }
                 }
                 points.push(t_lidar_cam.act(&pc));

@@ -412,16 +412,16 @@ pub fn refine_mi(
                         .then(a.1.cmp(&b.1))
                 });
                 for &(_, k) in scored.iter().take(2) {
-                    if let Ok((q, r, h)) = ascend(&level, at(k), options) {
-                        if r.mi_end > record.mi_end {
-                            (p, hessian) = (q, h);
-                            record = MiLevel {
-                                mi_start: record.mi_start,
-                                iterations: record.iterations + r.iterations,
-                                evaluations: record.evaluations + r.evaluations,
-                                ..r
-                            };
-                        }
+                    if let Ok((q, r, h)) = ascend(&level, at(k), options)
+                        && r.mi_end > record.mi_end
+                    {
+                        (p, hessian) = (q, h);
+                        record = MiLevel {
+                            mi_start: record.mi_start,
+                            iterations: record.iterations + r.iterations,
+                            evaluations: record.evaluations + r.evaluations,
+                            ..r
+                        };
                     }
                 }
             }

@@ -572,10 +572,10 @@ impl CalibFile {
                 }
             }
         }
-        if let Some(s) = &self.solver {
-            if !s.initial_cost.is_finite() || !s.final_cost.is_finite() {
-                return bad("solver cost".to_string());
-            }
+        if let Some(s) = &self.solver
+            && (!s.initial_cost.is_finite() || !s.final_cost.is_finite())
+        {
+            return bad("solver cost".to_string());
         }
         Ok(())
     }

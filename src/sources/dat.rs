@@ -44,7 +44,7 @@ pub fn decode_dat_records(
             format!("DAT record size {record_size} is below 8"),
         ));
     }
-    if bytes.len() % record_size != 0 {
+    if !bytes.len().is_multiple_of(record_size) {
         let whole = bytes.len() - bytes.len() % record_size;
         return Err(DecodeError::new(
             whole as u64,

@@ -212,7 +212,7 @@ impl EventPacketDecoder {
         out: &mut EventChunk,
     ) -> Result<bool, DecodeError> {
         let ev = p.events;
-        if ev.len() % 8 != 0 {
+        if !ev.len().is_multiple_of(8) {
             return Err(DecodeError::new(
                 (ev.len() - ev.len() % 8) as u64,
                 format!(
@@ -265,7 +265,7 @@ impl EventPacketDecoder {
             return Ok(false);
         }
         let ev = p.events;
-        if ev.len() % 2 != 0 {
+        if !ev.len().is_multiple_of(2) {
             return Err(DecodeError::new(
                 (ev.len() - 1) as u64,
                 "libcaer_cmp payload has an odd number of bytes (16-bit words expected)",

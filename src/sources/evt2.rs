@@ -60,7 +60,7 @@ impl Evt2Decoder {
     /// Decodes a little-endian EVT 2.0 buffer (length a multiple of 4), appending to `out`.
     /// Offsets in errors are relative to `bytes`.
     pub fn decode(&mut self, bytes: &[u8], out: &mut EventChunk) -> Result<(), DecodeError> {
-        if bytes.len() % 4 != 0 {
+        if !bytes.len().is_multiple_of(4) {
             return Err(DecodeError::new(
                 (bytes.len() - bytes.len() % 4) as u64,
                 format!(

@@ -170,7 +170,7 @@ impl Evt3Decoder {
     /// word and the decoder state is that before the bad word; offsets in the error are
     /// relative to `bytes`.
     pub fn decode(&mut self, bytes: &[u8], out: &mut EventChunk) -> Result<(), DecodeError> {
-        if bytes.len() % 2 != 0 {
+        if !bytes.len().is_multiple_of(2) {
             return Err(DecodeError::new(
                 bytes.len() as u64 - 1,
                 format!(

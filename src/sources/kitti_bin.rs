@@ -19,7 +19,7 @@ pub fn read_kitti_bin(path: impl AsRef<Path>) -> Result<PointCloud, SourceError>
 
 /// Parses a KITTI scan held in memory; the length must be a multiple of 16.
 pub fn parse_kitti_bin(bytes: &[u8]) -> Result<PointCloud, DecodeError> {
-    if bytes.len() % KITTI_POINT_BYTES != 0 {
+    if !bytes.len().is_multiple_of(KITTI_POINT_BYTES) {
         return Err(DecodeError::new(
             (bytes.len() - bytes.len() % KITTI_POINT_BYTES) as u64,
             format!(

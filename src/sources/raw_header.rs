@@ -189,10 +189,11 @@ pub fn parse_raw_header(bytes: &[u8]) -> Result<RawHeader, DecodeError> {
                         }
                     }
                 }
-                if let (Some(width), Some(height)) = (fw, fh) {
-                    if width > 0 && height > 0 {
-                        set_res(Resolution { width, height }, "% format")?;
-                    }
+                if let (Some(width), Some(height)) = (fw, fh)
+                    && width > 0
+                    && height > 0
+                {
+                    set_res(Resolution { width, height }, "% format")?;
                 }
             }
             "geometry" => {

@@ -38,7 +38,7 @@ impl MovingEdge {
         const ROWS_PER_US: u16 = 24;
         while out.len() < target {
             let sweep = (self.t_us / 2000) as u64; // the edge crosses the sensor every 2 ms
-            let polarity = sweep % 2 == 0;
+            let polarity = sweep.is_multiple_of(2);
             let phase = (self.t_us % 2000) as f64 / 2000.0;
             for _ in 0..ROWS_PER_US {
                 let y = self.row;

@@ -172,10 +172,10 @@ pub fn synthetic_view(model: &TargetModel, spec: &ViewSpec, rng: &mut SplitMix64
         let angle = rng.uniform(0.0, std::f64::consts::PI);
         let len = rng.uniform(30.0, 400.0);
         let q = p + Vector2::new(angle.cos(), angle.sin()) * len;
-        if let Some((p, q)) = clip(p, q) {
-            if (q - p).norm() >= MIN_SEGMENT_PX {
-                all.push((None, p, q));
-            }
+        if let Some((p, q)) = clip(p, q)
+            && (q - p).norm() >= MIN_SEGMENT_PX
+        {
+            all.push((None, p, q));
         }
     }
     // (no draw without room lines: the other specs keep their random streams)
@@ -199,10 +199,10 @@ pub fn synthetic_view(model: &TargetModel, spec: &ViewSpec, rng: &mut SplitMix64
         else {
             continue;
         };
-        if let Some((p, q)) = clip(p, q) {
-            if (q - p).norm() >= MIN_SEGMENT_PX {
-                all.push((None, p, q));
-            }
+        if let Some((p, q)) = clip(p, q)
+            && (q - p).norm() >= MIN_SEGMENT_PX
+        {
+            all.push((None, p, q));
         }
     }
     // shuffle (Fisher–Yates) so that true lines are not first

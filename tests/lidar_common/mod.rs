@@ -128,10 +128,11 @@ pub fn cast(
             let d = Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
             let mut best: Option<(f64, Label)> = None;
             for (s, surface) in scene.iter().enumerate() {
-                if let Some((t, face)) = intersect(surface, &d) {
-                    if t < pattern.max_range && best.is_none_or(|(b, _)| t < b) {
-                        best = Some((t, Label { surface: s, face }));
-                    }
+                if let Some((t, face)) = intersect(surface, &d)
+                    && t < pattern.max_range
+                    && best.is_none_or(|(b, _)| t < b)
+                {
+                    best = Some((t, Label { surface: s, face }));
                 }
             }
             if let Some((t, label)) = best {
