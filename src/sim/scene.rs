@@ -226,7 +226,7 @@ impl Scene {
     /// four painted background lines (two horizontal 0.6 m above the floor and 0.8 m below the
     /// ceiling, two vertical at a quarter and 0.7 of the wall's width) of albedo 0.35 on the
     /// wall's 0.6 (grey tape: about 2 events per pixel as an edge passes; black tape at 0.15
-    /// made 5–6, and these four lines were then half of all events in the demo recording) and
+    /// made 5–6, and these four lines were then 47 % of the events of the demo's first 4 s) and
     /// lidar reflectivity 0.4.
     pub fn add_furnished_room(&mut self, t_world_room: Isometry3<f64>, size: [f64; 3]) {
         let [_, sy, sz] = size;
