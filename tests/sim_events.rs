@@ -541,3 +541,76 @@ fn runs_after_an_opposite_event_trail_the_edge_by_one_threshold() {
     assert!(all > 0.15, "runs after an opposite event trail by {all} px");
     assert!(kept.abs() < 0.03, "without their last events: {kept} px");
 }
+
+/// Mean distance behind the moving edge (px) of the events `keep` selects, over events of
+/// `ev` within 3 px of the step edge of `step_wall` while it moves faster than 5 px/s, with the
+/// count.
+fn mean_behind(ev: &Events, keep: &[bool], cam: &Pinhole, rig: &Trajectory) -> (f64, usize) {
+    let edge_x = |t: f64| {
+        let p_cam = rig.pose(t).inverse() * Point3::new(3.0, 0.0, 0.0);
+        cam.project(&p_cam.coords).expect("edge in front").x
+    };
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (i, &kept) in keep.iter().enumerate().take(ev.t.len()) {
+        let t = ev.t[i] as f64 * 1e-9;
+        let v = (edge_x(t + 1e-5) - edge_x(t - 1e-5)) / 2e-5;
+        let behind = (ev.x[i] as f64 - edge_x(t)) * -v.signum();
+        if kept && v.abs() >= 5.0 && behind.abs() <= 3.0 {
+            sum += behind;
+            n += 1;
+        }
+    }
+    (sum / n.max(1) as f64, n)
+}
+
+/// One edge swept back and forth over the same pixels: every crossing follows the other
+/// polarity with the reference a whole threshold away, so without each run's last event the
+/// events are centred, while the runs' middles trail — the case where `drop_late_runs` is
+/// the better choice (the demo box is the opposite case; see `events::hysteresis`). Run
+/// middles keep a quarter of a high-contrast edge's events.
+#[test]
+fn run_middles_and_late_run_ends_on_one_edge_swept_back_and_forth() {
+    use rigcal::events::hysteresis::{RUN_GAP_NS, run_middles};
+    let cam = Pinhole::centred(300.0, [160, 120]);
+    let duration = 0.8;
+    let rig = oscillation(duration, 0.1, 3.0);
+    for (dark, bright) in [(0.1, 0.6), (0.3, 0.6)] {
+        let cfg = EventCameraConfig {
+            seed: 3,
+            ..EventCameraConfig::default()
+        };
+        let (ev, _) = run(&cam, cfg, &step_wall(dark, bright), &rig, duration, &[]);
+        let n = ev.t.len();
+        let mut history = PolarityHistory::new(160, 120);
+        let after: Vec<bool> = (0..n)
+            .map(|i| history.observe(ev.x[i], ev.y[i], ev.p[i]))
+            .collect();
+        let mut chunk = EventChunk::default();
+        for i in 0..n {
+            chunk.push(ev.x[i], ev.y[i], ev.t[i], ev.p[i]);
+        }
+        let not_late: Vec<bool> = late_run_ends(&chunk, &after, 160, 120)
+            .into_iter()
+            .map(|l| !l)
+            .collect();
+        let middles = run_middles(&chunk, &after, 160, 120, RUN_GAP_NS);
+        let (dropped, _) = mean_behind(&ev, &not_late, &cam, &rig);
+        let (mid, kept) = mean_behind(&ev, &middles, &cam, &rig);
+        println!(
+            "albedo {dark} | {bright}: behind the edge without late run ends {dropped:+.3} px, \
+             run middles {mid:+.3} px ({kept} of {n} events)"
+        );
+        // measured: 0.1 | 0.6: +0.012 / +0.071 px, 21705 of 87888 events;
+        //           0.3 | 0.6: +0.041 / +0.245 px
+        assert!(
+            dropped.abs() < 0.06,
+            "without late run ends: {dropped:+.3} px"
+        );
+        if dark < 0.2 {
+            assert!(mid.abs() < 0.1, "run middles {mid:+.3} px behind the edge");
+            assert!(kept * 3 < n, "run middles kept {kept} of {n} events");
+        } else {
+            assert!(mid > 0.15, "run middles {mid:+.3} px: no longer trailing?");
+        }
+    }
+}

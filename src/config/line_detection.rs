@@ -45,18 +45,40 @@ pub struct EventLineDetection {
     /// within it), pixels of the scaled cloud (> 0). Default 3 (denoising is always on; the
     /// neighbour search radius, 5 px, grows to this radius when it is larger).
     pub denoise_radius_px: Option<Spanned<f64>>,
-    /// Drop the events the pixel's hysteresis makes late before detecting lines: the last
-    /// event of every run that follows an event of the other polarity at its pixel (such runs
-    /// trail the moving edge by up to a few tenths of a pixel). Reads the whole recording up
-    /// to the last window instead of seeking; loses one-event crossings of low-contrast
-    /// edges. Default false.
+    /// Drop the last event of every run that follows an event of the other polarity at its
+    /// pixel before detecting lines (the pixel's hysteresis fires such a run up to one
+    /// threshold late, behind the moving edge; without its last event it is centred again
+    /// when the reference sat a whole threshold away, as on a single edge swept back and
+    /// forth). Reads the whole recording up to the last window instead of seeking; loses
+    /// one-event crossings of low-contrast edges. Not together with `run_middles`. Default
+    /// false.
     pub drop_late_runs: Option<Spanned<bool>>,
+    /// Keep only the middle of each pixel's run of same-polarity events before detecting
+    /// lines: the middle event of an odd run, the two middle ones of an even run; a lone event
+    /// after the other polarity is dropped. A run that follows the other polarity fires up to
+    /// one threshold late, so all its events trail the moving edge by a few tenths of a pixel
+    /// (different per edge and direction: it biases the principal point); its middle sits on
+    /// the edge for high- and low-contrast edges alike. Keeps 1–2 events per crossing, so
+    /// line detection is faster too (on the demo box it left 0.05 px where `drop_late_runs`
+    /// left 0.3–0.6 px on the dim silhouettes; on a single edge swept back and forth it trails
+    /// 0.07–0.25 px where `drop_late_runs` leaves 0.01–0.12). Reads the whole recording up to
+    /// the last window instead of seeking. Not together with `drop_late_runs`. Default false.
+    pub run_middles: Option<Spanned<bool>>,
 }
 
 impl EventLineDetection {
-    /// `drop_late_runs`, default false.
-    pub fn drop_late_runs(&self) -> bool {
-        self.drop_late_runs.as_ref().is_some_and(|b| **b)
+    /// Which events of each pixel's runs line detection keeps (`run_middles`, else
+    /// `drop_late_runs`), `None` (the default) for every event.
+    pub fn run_selection(&self) -> Option<crate::events::hysteresis::RunSelection> {
+        use crate::events::hysteresis::RunSelection;
+        let on = |b: &Option<Spanned<bool>>| b.as_ref().is_some_and(|b| **b);
+        if on(&self.run_middles) {
+            Some(RunSelection::Middles)
+        } else if on(&self.drop_late_runs) {
+            Some(RunSelection::WithoutLateEnds)
+        } else {
+            None
+        }
     }
 
     /// `window_ms`, default 50.

@@ -14,9 +14,8 @@ use nalgebra::{Matrix3, Vector2};
 use rayon::prelude::*;
 
 use super::PipelineError;
-use super::inputs::{
-    SensorInput, open_events, read_event_spans, read_event_spans_without_late_runs,
-};
+use super::inputs::{SensorInput, open_events, read_event_spans, read_event_spans_by_runs};
+use crate::events::hysteresis::RunSelection;
 use crate::events::window::Window;
 use crate::events::{LineParams, detect_lines};
 use crate::geometry::SE3;
@@ -122,24 +121,24 @@ impl CameraView {
 }
 
 /// The event windows of one camera's views: `instants` are `(view, t_ns)` sorted by time,
-/// `window_ns` the window centred on each instant; `drop_late_runs` the sensor's resolution
-/// when the events the pixel's hysteresis makes late are to be dropped
-/// (`line_detection.drop_late_runs`), `None` to keep every event. One sequential pass over
-/// the recording.
+/// `window_ns` the window centred on each instant; `runs` the sensor's resolution and which
+/// events of each pixel's runs of same-polarity events to keep (`line_detection.run_middles`
+/// or `drop_late_runs`, see [`crate::events::hysteresis`]), `None` to keep every event. One
+/// sequential pass over the recording.
 pub fn read_view_windows(
     input: &SensorInput,
     instants: &[(u32, i64)],
     window_ns: i64,
-    drop_late_runs: Option<[u32; 2]>,
+    runs: Option<([u32; 2], RunSelection)>,
 ) -> Result<Vec<EventChunk>, PipelineError> {
     let mut stream = open_events(input)?;
     let spans: Vec<(i64, i64)> = instants
         .iter()
         .map(|&(_, t)| (t - window_ns / 2, t + window_ns / 2))
         .collect();
-    Ok(match drop_late_runs {
-        Some(resolution) => {
-            read_event_spans_without_late_runs(stream.as_mut(), &spans, resolution)?
+    Ok(match runs {
+        Some((resolution, selection)) => {
+            read_event_spans_by_runs(stream.as_mut(), &spans, resolution, selection)?
         }
         None => read_event_spans(stream.as_mut(), &spans)?,
     })

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 
 use crate::config::{LoadedRig, SourceKind, SourceKindName};
+use crate::events::hysteresis::RunSelection;
 use crate::sources::pointcloud::PointCloud;
 use crate::sources::{EventChunk, EventStream, SourceError};
 
@@ -223,16 +224,21 @@ pub fn read_event_spans(
     Ok(out)
 }
 
-/// Like [`read_event_spans`], without the events the pixel's hysteresis makes late (see
-/// [`crate::events::hysteresis`]): the whole stream up to the last span is read (no seeks),
-/// so that every pixel's last polarity before a span is known; `resolution` sizes that
-/// history.
-pub fn read_event_spans_without_late_runs(
+/// Like [`read_event_spans`], keeping the events of each pixel's runs of same-polarity events
+/// that `selection` chooses (see [`crate::events::hysteresis`]): the whole stream up to the
+/// last span is read (no seeks), so that every pixel's last polarity before a span is known,
+/// and each span's runs are completed from
+/// [`RUN_LOOKAHEAD_NS`](crate::events::hysteresis::RUN_LOOKAHEAD_NS) of events either side of
+/// it; `resolution` sizes that history.
+pub fn read_event_spans_by_runs(
     stream: &mut dyn EventStream,
     spans: &[(i64, i64)],
     resolution: [u32; 2],
+    selection: RunSelection,
 ) -> Result<Vec<EventChunk>, SourceError> {
-    use crate::events::hysteresis::{PolarityHistory, RUN_LOOKAHEAD_NS, late_run_ends};
+    use crate::events::hysteresis::{
+        PolarityHistory, RUN_GAP_NS, RUN_LOOKAHEAD_NS, late_run_ends, run_middles,
+    };
     let mut order: Vec<usize> = (0..spans.len()).collect();
     order.sort_by_key(|&i| spans[i]);
     let end = spans.iter().map(|s| s.1).max().unwrap_or(i64::MIN);
@@ -245,7 +251,7 @@ pub fn read_event_spans_without_late_runs(
     let read = std::thread::scope(|scope| {
         let order = &order;
         let history_and_split = scope.spawn(move || {
-            // per span: its events and their look-ahead, with the after-opposite flags
+            // per span: its events and their margins either side, with the after-opposite flags
             let mut read: Vec<(EventChunk, Vec<bool>)> = vec![Default::default(); spans.len()];
             let mut history = PolarityHistory::new(resolution[0], resolution[1]);
             let mut first = 0;
@@ -263,7 +269,7 @@ pub fn read_event_spans_without_late_runs(
                     }
                     for &s in &order[first..] {
                         let (t0, t1) = spans[s];
-                        if t0 > t {
+                        if t0.saturating_sub(RUN_LOOKAHEAD_NS) > t {
                             break;
                         }
                         if t < t1.saturating_add(RUN_LOOKAHEAD_NS) {
@@ -305,11 +311,18 @@ pub fn read_event_spans_without_late_runs(
         .into_par_iter()
         .zip(spans.par_iter())
         .map(|((events, after), &(t0, t1))| {
-            let late = late_run_ends(&events, &after, resolution[0], resolution[1]);
+            let [w, h] = resolution;
+            let keep = match selection {
+                RunSelection::Middles => run_middles(&events, &after, w, h, RUN_GAP_NS),
+                RunSelection::WithoutLateEnds => late_run_ends(&events, &after, w, h)
+                    .into_iter()
+                    .map(|late| !late)
+                    .collect(),
+            };
             let mut span = EventChunk::default();
-            for (i, &late) in late.iter().enumerate() {
+            for (i, &keep) in keep.iter().enumerate() {
                 let t = events.t_ns[i];
-                if t >= t0 && t < t1 && !late {
+                if t >= t0 && t < t1 && keep {
                     span.push(events.x[i], events.y[i], t, events.polarity[i]);
                 }
             }
@@ -406,16 +419,22 @@ mod tests {
     }
 
     #[test]
-    fn late_runs_are_dropped_with_the_history_from_before_the_span() {
+    fn run_middles_use_the_history_and_the_events_around_the_span() {
         const MS: i64 = 1_000_000;
         let events = vec![
             (0, 0, MS, false),       // pixel (0, 0) goes OFF long before the span
-            (0, 0, 100 * MS, true),  // … then an ON run inside it: its last event is late
+            (0, 0, 100 * MS, true),  // … then an ON run of three inside it: its middle is kept
             (0, 0, 101 * MS, true),  //
-            (1, 0, 102 * MS, true),  // pixel (1, 0): no history, nothing is late
-            (2, 0, 50 * MS, true),   // pixel (2, 0): ON before, OFF run that goes on past the
-            (2, 0, 103 * MS, false), // span's end: its last event in the span is not the run's
-            (2, 0, 111 * MS, false), // last (in the look-ahead, not returned)
+            (0, 0, 102 * MS, true),  //
+            (1, 0, 96 * MS, true),   // pixel (1, 0): a run of three whose middle is before
+            (1, 0, 97 * MS, true),   // the span: nothing of it is returned (without the
+            (1, 0, 100 * MS, true),  // margin, the event at 100 ms would look like a run of one)
+            (2, 0, 50 * MS, true),   // pixel (2, 0): ON before, an OFF run going on past the
+            (2, 0, 103 * MS, false), // span's end: its middle is the event at 108 ms
+            (2, 0, 108 * MS, false), //
+            (2, 0, 111 * MS, false), // (in the margin, not returned)
+            (3, 0, 60 * MS, false),  // pixel (3, 0): a lone ON after an OFF fired late: dropped
+            (3, 0, 104 * MS, true),
         ];
         let mut sorted = events.clone();
         sorted.sort_by_key(|e| e.2);
@@ -425,15 +444,38 @@ mod tests {
             fail_at: usize::MAX,
         };
         let spans = [(99 * MS, 110 * MS)];
-        let out = read_event_spans_without_late_runs(&mut stream(&sorted), &spans, [4, 1])
-            .expect("reads");
+        let out =
+            read_event_spans_by_runs(&mut stream(&sorted), &spans, [4, 1], RunSelection::Middles)
+                .expect("reads");
         let kept: Vec<(u16, i64)> = (0..out[0].len())
             .map(|i| (out[0].x[i], out[0].t_ns[i]))
             .collect();
-        assert_eq!(kept, [(0, 100 * MS), (1, 102 * MS), (2, 103 * MS)]);
-        // every event of the span when nothing is late
+        assert_eq!(kept, [(0, 101 * MS), (2, 108 * MS)]);
+        // without each late run's last event instead: (0, 0)'s ON run loses 102 ms; (1, 0)
+        // has no history; (2, 0)'s OFF run ends in the margin; (3, 0)'s lone ON is dropped
+        let out = read_event_spans_by_runs(
+            &mut stream(&sorted),
+            &spans,
+            [4, 1],
+            RunSelection::WithoutLateEnds,
+        )
+        .expect("reads");
+        let kept: Vec<(u16, i64)> = (0..out[0].len())
+            .map(|i| (out[0].x[i], out[0].t_ns[i]))
+            .collect();
+        assert_eq!(
+            kept,
+            [
+                (0, 100 * MS),
+                (1, 100 * MS),
+                (0, 101 * MS),
+                (2, 103 * MS),
+                (2, 108 * MS)
+            ]
+        );
+        // every event of the span without the selection
         let all = read_event_spans(&mut stream(&sorted), &spans).expect("reads");
-        assert_eq!(all[0].len(), 4);
+        assert_eq!(all[0].len(), 7);
     }
 
     /// The whole-stream pass (decoding on one thread, history and split on another) hands a
@@ -442,12 +484,16 @@ mod tests {
     #[test]
     fn the_whole_stream_pass_reports_errors_and_stops_at_the_last_span() {
         const MS: i64 = 1_000_000;
+        // three pixels, one polarity each, every pixel firing every 18 ms (longer than
+        // RUN_GAP_NS): every event is a run of its own and is kept
+        const STEP: i64 = 6 * MS;
+        const { assert!(3 * STEP > crate::events::hysteresis::RUN_GAP_NS) };
         let events: Vec<(u16, u16, i64, bool)> = (0..400)
-            .map(|i| ((i % 3) as u16, 0, i * MS, i % 3 == 0))
+            .map(|i| ((i % 3) as u16, 0, i * STEP, i % 3 == 0))
             .collect();
-        let spans = [(10 * MS, 30 * MS), (100 * MS, 120 * MS)];
-        // stop = 120 ms + look-ahead; the stream fails well after it
-        let stop = 120 * MS + crate::events::hysteresis::RUN_LOOKAHEAD_NS;
+        let spans = [(60 * MS, 180 * MS), (600 * MS, 720 * MS)];
+        // stop = 720 ms + the margin; the stream fails well after it
+        let stop = 720 * MS + crate::events::hysteresis::RUN_LOOKAHEAD_NS;
         let first_beyond = events
             .iter()
             .position(|e| e.2 >= stop)
@@ -457,12 +503,12 @@ mod tests {
             next: 0,
             fail_at: first_beyond + 2,
         };
-        let out = read_event_spans_without_late_runs(&mut ok, &spans, [3, 1]).expect("reads");
+        let out = read_event_spans_by_runs(&mut ok, &spans, [3, 1], RunSelection::Middles)
+            .expect("reads");
         assert_eq!(out.len(), 2);
         assert!(ok.next <= first_beyond + 2, "read {} events", ok.next);
-        // one polarity per pixel: nothing is late, every event of each span is kept
         for (chunk, &(t0, t1)) in out.iter().zip(&spans) {
-            let want: Vec<i64> = (t0 / MS..t1 / MS).map(|i| i * MS).collect();
+            let want: Vec<i64> = (t0 / STEP..t1 / STEP).map(|i| i * STEP).collect();
             assert_eq!(chunk.t_ns, want);
         }
         // an error before the last span is returned, not swallowed
@@ -471,7 +517,7 @@ mod tests {
             next: 0,
             fail_at: 110,
         };
-        let err = read_event_spans_without_late_runs(&mut bad, &spans, [3, 1]);
+        let err = read_event_spans_by_runs(&mut bad, &spans, [3, 1], RunSelection::Middles);
         assert!(
             matches!(err, Err(SourceError::Corrupt { offset: 110, .. })),
             "{err:?}"

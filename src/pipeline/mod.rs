@@ -909,7 +909,7 @@ fn event_windows(
         input,
         &camera_instants(plan, cam, instants),
         window_ns,
-        ev.line_detection.drop_late_runs().then_some([w, h]),
+        ev.line_detection.run_selection().map(|s| ([w, h], s)),
     ))
 }
 

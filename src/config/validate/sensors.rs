@@ -194,6 +194,20 @@ pub(super) fn check_line_detection(c: &mut Checker<'_>, rig: &RigFile) {
             )
             .hint("a plane normal needs 3 or more neighbours; the default is 16");
         }
+        if let (Some(d), Some(m)) = (&ld.drop_late_runs, &ld.run_middles)
+            && **d
+            && **m
+        {
+            c.at(
+                m,
+                format!(
+                    "camera `{}`: line_detection.run_middles and drop_late_runs are both on; \
+                     they are two ways of choosing a run's events",
+                    cam.name.as_str()
+                ),
+            )
+            .hint("keep one: run_middles for a target's many edges, drop_late_runs for a single edge swept back and forth");
+        }
     }
     for cam in &rig.frame_camera {
         let ld = &cam.line_detection;
