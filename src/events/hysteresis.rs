@@ -10,8 +10,8 @@
 //!
 //! Two ways to select the events that mark the edge, both from the pixel's *runs* (its
 //! same-polarity events in a row):
-//! - [`late_run_ends`] (`line_detection.drop_late_runs`): drop the last event of every run that follows the other polarity.
-//!   The run's events are the crossing's threshold levels shifted by one, so without the last
+//! - [`late_run_ends`] (`line_detection.drop_late_runs`): drop the last event of every run
+//!   that follows the other polarity. The run's events are the crossing's threshold levels shifted by one, so without the last
 //!   one they are centred again — on a high-contrast edge (0.007 px on the step edge). On a
 //!   low-contrast edge (2–3 events per crossing) the pixel's reference does not sit a whole
 //!   threshold away, the run's events are already centred, and dropping the last one moves
@@ -24,12 +24,13 @@
 //!   edge swept back and forth over the same pixels) the middle trails by 0.07–0.25 px and
 //!   dropping the late ends is better (`tests/sim_events.rs::run_middles_…` measures both).
 //!   A run of one event after the other polarity fired late and is dropped. One or two
-//!   events per crossing are left, 3–4× fewer than the window had: line detection gets
-//!   faster too. Why the box's dim silhouettes have centred levels is not established.
+//!   events per crossing are left (a quarter of the events of a high-contrast step edge):
+//!   line detection gets faster too (3× on the demo). Why the box's dim silhouettes have
+//!   centred levels is not established. Here a run is split where its pixel is silent for
+//!   longer than [`RUN_GAP_NS`] (two crossings of the same polarity, not one).
 //!
 //! Both need each pixel's polarity before the window ([`PolarityHistory`], fed the whole
-//! stream) and the events just after it; runs are split where a pixel is silent for longer
-//! than [`RUN_GAP_NS`] (two crossings of the same polarity, not one).
+//! stream) and the events around it ([`RUN_LOOKAHEAD_NS`] either side).
 
 use crate::sources::EventChunk;
 
