@@ -142,18 +142,36 @@ pub fn run_middles(
     max_gap_ns: i64,
 ) -> Vec<bool> {
     let n = events.len().min(after_opposite.len());
-    let pixels = width as usize * height as usize;
-    let pixel = |i: usize| {
+    // Per-pixel state lives in dense slots, one per pixel that has events here: a window
+    // touches a fraction of a megapixel sensor, and state arrays of the whole sensor per
+    // window cost more than the passes themselves. `slot[i]` is event i's, NONE off-sensor.
+    const NONE: u32 = u32::MAX;
+    let (w, h) = (width as usize, height as usize);
+    let mut dense = vec![0u32; w * h]; // 0: no slot yet, else slot + 1
+    let mut slot = vec![NONE; n];
+    let mut slots = 0u32;
+    for (i, s) in slot.iter_mut().enumerate() {
         let (x, y) = (events.x[i] as usize, events.y[i] as usize);
-        (x < width as usize && y < height as usize).then_some(y * width as usize + x)
-    };
+        if x < w && y < h {
+            let d = &mut dense[y * w + x];
+            if *d == 0 {
+                slots += 1;
+                *d = slots;
+            }
+            *s = *d - 1;
+        }
+    }
+    drop(dense);
     // Forward: each event's 1-based position in its run, and whether the run follows the
-    // other polarity. Per pixel: last polarity (0 none yet, 1 ON, 2 OFF), time, position.
+    // other polarity. Per slot: last polarity (0 none yet, 1 ON, 2 OFF), time, position, flag.
     let mut position = vec![0u32; n];
     let mut late_start = vec![false; n];
-    let mut last: Vec<(u8, i64, u32, bool)> = vec![(0, 0, 0, false); pixels];
+    let mut last: Vec<(u8, i64, u32, bool)> = vec![(0, 0, 0, false); slots as usize];
     for i in 0..n {
-        let Some(k) = pixel(i) else { continue };
+        if slot[i] == NONE {
+            continue;
+        }
+        let k = slot[i] as usize;
         let pol = if events.polarity[i] { 1 } else { 2 };
         let t = events.t_ns[i];
         let (lp, lt, lpos, lflag) = last[k];
@@ -170,11 +188,15 @@ pub fn run_middles(
         position[i] = last[k].2;
         late_start[i] = last[k].3;
     }
+    drop(last);
     // Backward: each event's run length (the position of its run's last event).
     let mut keep = vec![false; n];
-    let mut next: Vec<(u8, i64, u32)> = vec![(0, 0, 0); pixels];
+    let mut next: Vec<(u8, i64, u32)> = vec![(0, 0, 0); slots as usize];
     for i in (0..n).rev() {
-        let Some(k) = pixel(i) else { continue };
+        if slot[i] == NONE {
+            continue;
+        }
+        let k = slot[i] as usize;
         let pol = if events.polarity[i] { 1 } else { 2 };
         let t = events.t_ns[i];
         let (np, nt, nlen) = next[k];
