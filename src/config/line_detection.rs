@@ -57,12 +57,12 @@ pub struct EventLineDetection {
     /// lines: the middle event of an odd run, the two middle ones of an even run; a lone event
     /// after the other polarity is dropped. A run that follows the other polarity fires up to
     /// one threshold late, so all its events trail the moving edge by a few tenths of a pixel
-    /// (different per edge and direction: it biases the principal point); its middle sits on
-    /// the edge for high- and low-contrast edges alike. Keeps 1–2 events per crossing, so
-    /// line detection is faster too (on the demo box it left 0.05 px where `drop_late_runs`
-    /// left 0.3–0.6 px on the dim silhouettes; on a single edge swept back and forth it trails
-    /// 0.07–0.25 px where `drop_late_runs` leaves 0.01–0.12). Reads the whole recording up to
-    /// the last window instead of seeking. Not together with `drop_late_runs`. Default false.
+    /// (different per edge and direction: it biases the principal point). On the demo box the
+    /// middles sit 0.05 px behind high- and low-contrast edges alike, where `drop_late_runs`
+    /// leaves the dim silhouettes 0.3–0.6 px ahead; on a single edge swept back and forth they
+    /// trail by 0.07–0.25 px, where `drop_late_runs` leaves 0.01–0.12 px. Keeps 1–2 events
+    /// per crossing, so line detection is faster too. Reads the whole recording up to the
+    /// last window instead of seeking. Not together with `drop_late_runs`. Default false.
     pub run_middles: Option<Spanned<bool>>,
 }
 
