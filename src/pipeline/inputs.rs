@@ -228,8 +228,8 @@ pub fn read_event_spans(
 /// that `selection` chooses (see [`crate::events::hysteresis`]): the whole stream up to the
 /// last span is read (no seeks), so that every pixel's last polarity before a span is known,
 /// and each span's runs are completed from
-/// [`RUN_LOOKAHEAD_NS`](crate::events::hysteresis::RUN_LOOKAHEAD_NS) of events either side of
-/// it; `resolution` sizes that history.
+/// [`RUN_LOOKAHEAD_NS`](crate::events::hysteresis::RUN_LOOKAHEAD_NS) of events after it (and
+/// before it, for run middles); `resolution` sizes that history.
 pub fn read_event_spans_by_runs(
     stream: &mut dyn EventStream,
     spans: &[(i64, i64)],
@@ -248,6 +248,11 @@ pub fn read_event_spans_by_runs(
     // over the whole stream is the one sequential step of reading a camera's windows.
     let (full_tx, full_rx) = std::sync::mpsc::sync_channel::<EventChunk>(2);
     let (empty_tx, empty_rx) = std::sync::mpsc::channel::<EventChunk>();
+    // late run ends depend only on the events after them; run middles also on those before
+    let before = match selection {
+        RunSelection::Middles => RUN_LOOKAHEAD_NS,
+        RunSelection::WithoutLateEnds => 0,
+    };
     let read = std::thread::scope(|scope| {
         let order = &order;
         let history_and_split = scope.spawn(move || {
@@ -269,7 +274,7 @@ pub fn read_event_spans_by_runs(
                     }
                     for &s in &order[first..] {
                         let (t0, t1) = spans[s];
-                        if t0.saturating_sub(RUN_LOOKAHEAD_NS) > t {
+                        if t0.saturating_sub(before) > t {
                             break;
                         }
                         if t < t1.saturating_add(RUN_LOOKAHEAD_NS) {
