@@ -507,14 +507,7 @@ fn runs_after_an_opposite_event_trail_the_edge_by_one_threshold() {
     assert!(n > 10_000, "{n} events");
     // Per event, in time order: does its run (same-polarity events of its pixel in a row)
     // follow an event of the other polarity, and is it that run's last event?
-    let mut history = PolarityHistory::new(160, 120);
-    let after_opposite: Vec<bool> = (0..n)
-        .map(|i| history.observe(ev.x[i], ev.y[i], ev.p[i]))
-        .collect();
-    let mut chunk = EventChunk::default();
-    for i in 0..n {
-        chunk.push(ev.x[i], ev.y[i], ev.t[i], ev.p[i]);
-    }
+    let (chunk, after_opposite) = chunk_with_history(&ev, 160, 120);
     let late = late_run_ends(&chunk, &after_opposite, 160, 120);
     let edge_x = |t: f64| {
         let p_cam = rig.pose(t).inverse() * Point3::new(3.0, 0.0, 0.0);
@@ -540,6 +533,19 @@ fn runs_after_an_opposite_event_trail_the_edge_by_one_threshold() {
     // measured: 0.266 px behind; 0.007 px without the last events
     assert!(all > 0.15, "runs after an opposite event trail by {all} px");
     assert!(kept.abs() < 0.03, "without their last events: {kept} px");
+}
+
+/// `ev` as an [`EventChunk`], with each event's [`PolarityHistory::observe`] flag (does its
+/// run follow an event of the other polarity?) on a `width × height` sensor.
+fn chunk_with_history(ev: &Events, width: u32, height: u32) -> (EventChunk, Vec<bool>) {
+    let mut history = PolarityHistory::new(width, height);
+    let mut chunk = EventChunk::default();
+    let mut after = Vec::with_capacity(ev.t.len());
+    for i in 0..ev.t.len() {
+        after.push(history.observe(ev.x[i], ev.y[i], ev.p[i]));
+        chunk.push(ev.x[i], ev.y[i], ev.t[i], ev.p[i]);
+    }
+    (chunk, after)
 }
 
 /// Mean distance behind the moving edge (px) of the events `keep` selects, over events of
@@ -581,14 +587,7 @@ fn run_middles_and_late_run_ends_on_one_edge_swept_back_and_forth() {
         };
         let (ev, _) = run(&cam, cfg, &step_wall(dark, bright), &rig, duration, &[]);
         let n = ev.t.len();
-        let mut history = PolarityHistory::new(160, 120);
-        let after: Vec<bool> = (0..n)
-            .map(|i| history.observe(ev.x[i], ev.y[i], ev.p[i]))
-            .collect();
-        let mut chunk = EventChunk::default();
-        for i in 0..n {
-            chunk.push(ev.x[i], ev.y[i], ev.t[i], ev.p[i]);
-        }
+        let (chunk, after) = chunk_with_history(&ev, 160, 120);
         let not_late: Vec<bool> = late_run_ends(&chunk, &after, 160, 120)
             .into_iter()
             .map(|l| !l)
