@@ -118,13 +118,32 @@ impl LidarSim {
         let noise = Normal::new(0.0, self.config.range_noise_sigma_m.max(0.0))
             .expect("a non-negative, finite σ is a valid normal distribution");
         let mut points = Vec::with_capacity(n_cols as usize * p.beams());
+        // `beam_direction`'s factors, each computed once: per ring its elevation's cos and
+        // sin, per column its azimuth's (the same operations, so the same bits).
+        let elevation: Vec<(f64, f64)> = p
+            .elevations_rad
+            .iter()
+            .map(|e| (e.cos(), e.sin()))
+            .collect();
+        // Beams of a column that fire at the same instant (every ring of an Ouster) share
+        // one rig pose, evaluated once.
+        let mut pose: Option<(f64, Isometry3<f64>)> = None;
         for c in 0..n_cols {
             let t_col = start_s + c as f64 * col_dt;
             let posed = scene.at(t_col);
-            for ring in 0..p.beams() {
+            let th = std::f64::consts::TAU * c as f64 / n_cols as f64;
+            let (cos_th, sin_th) = (th.cos(), th.sin());
+            for (ring, &(cos_e, sin_e)) in elevation.iter().enumerate() {
                 let t = t_col + p.beam_delays_s[ring];
-                let t_world_lidar = rig.pose(t) * self.t_rig_lidar;
-                let d_l = self.beam_direction(ring, c);
+                let t_world_lidar = match pose {
+                    Some((tp, iso)) if tp == t => iso,
+                    _ => {
+                        let iso = rig.pose(t) * self.t_rig_lidar;
+                        pose = Some((t, iso));
+                        iso
+                    }
+                };
+                let d_l = Vector3::new(cos_e * cos_th, cos_e * sin_th, sin_e);
                 let o = Point3::from(t_world_lidar.translation.vector);
                 let d_w = t_world_lidar.rotation * d_l;
                 // Draw noise and dropout for every beam so streams do not depend on hits.
