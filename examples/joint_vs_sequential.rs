@@ -13,8 +13,13 @@
 //! It prints, per parameter, the absolute error against the simulator's truth for both and
 //! which is better (ties within 2 %).
 //!
+//! With `--seeds 7,8,9` it runs once per seed (the rig's `[simulation] seed` replaced) and
+//! ends with the root-mean-square error of every parameter over the seeds: one seed's table
+//! compares single draws, and either estimator wins some of them by chance.
+//!
 //! Run: `RIGCAL_CACHE=/tmp/cache cargo run --release --example joint_vs_sequential -- \
-//! [rigs/demo-stereo-evk4-os1.toml] [--with-mi]` (the first run simulates the recording).
+//! [rigs/demo-stereo-evk4-os1.toml] [--with-mi] [--seeds 7,8,9]` (the first run of a seed
+//! simulates its recording).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -34,25 +39,103 @@ fn pose_err(est: &SE3, truth: &SE3) -> (f64, f64) {
     )
 }
 
+/// One parameter's errors against the truth: (name, unit, sequential, joint).
+type Row = (String, &'static str, f64, f64);
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut rig = PathBuf::from("rigs/demo-stereo-evk4-os1.toml");
     let mut mi = false;
-    for a in std::env::args().skip(1) {
+    let mut seeds: Vec<u64> = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
         if a == "--with-mi" {
             mi = true;
+        } else if a == "--seeds" {
+            let list = args
+                .next()
+                .ok_or("--seeds needs a list, e.g. --seeds 7,8,9")?;
+            for s in list.split(',') {
+                seeds.push(
+                    s.trim()
+                        .parse()
+                        .map_err(|_| format!("--seeds: `{s}` is not a seed"))?,
+                );
+            }
         } else {
             rig = PathBuf::from(a);
         }
     }
     let loaded = rigcal::config::load(&rig)?;
+    if seeds.is_empty() {
+        seeds.push(
+            loaded
+                .rig
+                .simulation
+                .as_ref()
+                .ok_or("the rig has no [simulation] table: there is no truth to compare with")?
+                .seed,
+        );
+    }
+    let mut runs: Vec<Vec<Row>> = Vec::new();
+    for &seed in &seeds {
+        let mut loaded = loaded.clone();
+        if let Some(sim) = loaded.rig.simulation.as_mut() {
+            sim.seed = seed;
+        }
+        let t0 = Instant::now();
+        let rows = compare(&loaded, mi)?;
+        println!(
+            "joint vs sequential on {} ({}; seed {seed}; MI {}), errors vs the simulator's truth, {:.1} s",
+            rig.display(),
+            loaded.rig.name.as_str(),
+            if mi { "on" } else { "off" },
+            t0.elapsed().as_secs_f64()
+        );
+        print_table(&rows);
+        runs.push(rows);
+    }
+    if runs.len() > 1 {
+        // Root-mean-square error of each parameter over the seeds: one seed's errors are one
+        // draw each, so a single table says little about which estimator is more accurate.
+        let mut rms: Vec<Row> = Vec::new();
+        for (i, (name, unit, _, _)) in runs[0].iter().enumerate() {
+            let mut ss = (0.0, 0.0, 0usize);
+            for r in &runs {
+                if let Some((n, _, s, j)) = r.get(i)
+                    && n == name
+                {
+                    ss = (ss.0 + s * s, ss.1 + j * j, ss.2 + 1);
+                }
+            }
+            if ss.2 == runs.len() {
+                let k = ss.2 as f64;
+                rms.push((name.clone(), unit, (ss.0 / k).sqrt(), (ss.1 / k).sqrt()));
+            }
+        }
+        println!(
+            "root-mean-square errors over seeds {}:",
+            seeds
+                .iter()
+                .map(u64::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        print_table(&rms);
+    }
+    Ok(())
+}
+
+/// Runs both estimators on one rig and returns every compared parameter's errors.
+fn compare(
+    loaded: &rigcal::config::LoadedRig,
+    mi: bool,
+) -> Result<Vec<Row>, Box<dyn std::error::Error>> {
     let options = PipelineOptions {
         mode: SolveMode::JointAndSequential,
         mutual_information: mi,
         ..PipelineOptions::default()
     };
-    let t0 = Instant::now();
-    let (calib, stages) = calibrate_stages(&loaded, &options, &NoProgress)?;
-    let elapsed = t0.elapsed().as_secs_f64();
+    let (calib, stages) = calibrate_stages(loaded, &options, &NoProgress)?;
     let truth = calib
         .truth
         .as_ref()
@@ -73,7 +156,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .find(|l| l.name == n)
             .map(|l| l.t_rig_lidar.unwrap_or(SE3::IDENTITY))
     };
-    let mut rows: Vec<(String, f64, f64, &str)> = Vec::new();
+    let mut rows: Vec<Row> = Vec::new();
     for s in &stages.cameras {
         let (Some(tc), Some(jc)) = (
             truth.camera(&s.name),
@@ -91,13 +174,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let unit = if *n == "k1" { "" } else { "px" };
             rows.push((
                 format!("{} {n}", s.name),
+                unit,
                 (s.params[i] - t).abs(),
                 (jc.params[i] - t).abs(),
-                unit,
             ));
         }
     }
-    for (a, b) in &loaded_stereo(&loaded) {
+    for (a, b) in &loaded_stereo(loaded) {
         let (Some(ta), Some(tb)) = (t_ref_truth(a), t_ref_truth(b)) else {
             continue;
         };
@@ -110,8 +193,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let t = rel(&ta, &tb);
         let (sr, st) = pose_err(&rel(sa, sb), &t);
         let (jr, jt) = pose_err(&rel(&ja, &jb), &t);
-        rows.push((format!("stereo T_{a}_{b} rotation"), sr, jr, "deg"));
-        rows.push((format!("stereo T_{a}_{b} translation"), st, jt, "mm"));
+        rows.push((format!("stereo T_{a}_{b} rotation"), "deg", sr, jr));
+        rows.push((format!("stereo T_{a}_{b} translation"), "mm", st, jt));
     }
     for ((cam, lidar), s) in &seq.t_cam_lidar {
         let (Some(tc), Some(tl)) = (t_ref_truth(cam), t_ref_truth(lidar)) else {
@@ -123,20 +206,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let t = rel(&tc, &tl);
         let (sr, st) = pose_err(s, &t);
         let (jr, jt) = pose_err(&rel(&jc, &jl), &t);
-        rows.push((format!("T_{cam}_{lidar} rotation"), sr, jr, "deg"));
-        rows.push((format!("T_{cam}_{lidar} translation"), st, jt, "mm"));
+        rows.push((format!("T_{cam}_{lidar} rotation"), "deg", sr, jr));
+        rows.push((format!("T_{cam}_{lidar} translation"), "mm", st, jt));
     }
-    println!(
-        "joint vs sequential on {} ({}; MI {}), errors vs the simulator's truth, {elapsed:.1} s",
-        rig.display(),
-        loaded.rig.name.as_str(),
-        if mi { "on" } else { "off" }
-    );
+    for s in &stages.mi_steps {
+        println!("{}", s.describe());
+    }
+    Ok(rows)
+}
+
+/// Prints one comparison table and its tally (ties: within 2 % of each other).
+fn print_table(rows: &[Row]) {
     println!(
         "| parameter | unit | sequential | joint | better |\n| --- | --- | ---: | ---: | --- |"
     );
     let (mut joint_wins, mut seq_wins) = (0, 0);
-    for (name, s, j, unit) in &rows {
+    for (name, unit, s, j) in rows {
         let better = if (s - j).abs() <= 0.02 * s.max(*j) {
             "tie"
         } else if j < s {
@@ -153,10 +238,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         rows.len() - joint_wins - seq_wins,
         rows.len()
     );
-    for s in &stages.mi_steps {
-        println!("{}", s.describe());
-    }
-    Ok(())
 }
 
 /// The rig's stereo pairs.
