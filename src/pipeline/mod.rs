@@ -514,7 +514,9 @@ pub fn calibrate_stages(
         }
     }
 
-    // 6. joint
+    // 6. joint, in the reference's frame (or the anchor camera's when the reference could
+    // not be placed: it is the rig frame then, and the calib file says so)
+    let frame: &str = rig_init.frame.as_deref().unwrap_or(&plan.reference);
     progress.stage("joint solve", None);
     let mut graph = RigGraph {
         sigma_px: options.sigma_px,
@@ -534,7 +536,7 @@ pub fn calibrate_stages(
             kind: s.kind,
             params: s.params.clone(),
             fixed: s.fixed.clone(),
-            t_rig_cam: (s.name != plan.reference).then_some(*t_ref_cam),
+            t_rig_cam: (s.name != frame).then_some(*t_ref_cam),
             extrinsic_fixed: false,
         });
     }
@@ -542,7 +544,7 @@ pub fn calibrate_stages(
         if let Some(t) = rig_init.t_ref_sensor.get(&l.name) {
             graph.lidars.push(GraphLidar {
                 name: l.name.clone(),
-                t_rig_lidar: (!l.is_reference).then_some(*t),
+                t_rig_lidar: (l.name != frame).then_some(*t),
                 extrinsic_fixed: false,
             });
         }
@@ -624,7 +626,13 @@ pub fn calibrate_stages(
 
     // 7. output
     let truth = match &inputs.truth_calib {
-        Some(p) => Some(CalibFile::read(p)?),
+        // relative to the frame the estimates are in
+        Some(p) => Some(CalibFile::read(p)?.rerooted(frame).ok_or_else(|| {
+            PipelineError::Solve(format!(
+                "the simulator's truth {} has no pose for `{frame}`",
+                p.display()
+            ))
+        })?),
         None => None,
     };
     let check = match &truth {

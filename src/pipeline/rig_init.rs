@@ -26,8 +26,13 @@ use crate::plan::Plan;
 /// What [`initialise_rig`] found.
 #[derive(Clone, Debug, Default)]
 pub struct RigInit {
-    /// `T_ref_sensor` of every sensor that could be placed.
+    /// `T_ref_sensor` of every sensor that could be placed: relative to the plan's reference,
+    /// or to [`frame`](Self::frame) when that could not be placed.
     pub t_ref_sensor: BTreeMap<String, SE3>,
+    /// The camera every pose is relative to when the plan's reference could not be placed
+    /// (a lidar that never saw the target); `None` when the poses are relative to the
+    /// reference. The calib file then names this camera as its reference.
+    pub frame: Option<String>,
     /// `T_ref_target` per view.
     pub t_ref_target: BTreeMap<u32, SE3>,
     /// Per `(camera, view)`: index of the symmetry that maps the camera's target frame onto
@@ -327,10 +332,12 @@ pub fn initialise_rig(
     // into the reference frame
     let Some(t_anchor_ref) = t_anchor.get(&plan.reference).copied() else {
         warnings.push(format!(
-            "the reference `{}` could not be placed; poses are relative to `{}`",
+            "the reference `{}` could not be placed; poses are relative to `{}`, the calib \
+             file's reference",
             plan.reference, anchor.name
         ));
         out.t_ref_sensor = t_anchor;
+        out.frame = Some(anchor.name.clone());
         for (v, t) in &anchor.poses {
             out.t_ref_target.insert(*v, *t);
         }

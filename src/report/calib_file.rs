@@ -367,6 +367,29 @@ impl CalibFile {
             })
     }
 
+    /// The same calibration with every extrinsic relative to `frame`, one of its sensors:
+    /// `T_frame_s = T_ref_frame⁻¹ · T_ref_s`, and `frame` as the reference. σ are dropped
+    /// (they are of the old parametrisation); stereo pairs are relative already. `None` when
+    /// `frame` is not one of its sensors.
+    pub fn rerooted(mut self, frame: &str) -> Option<CalibFile> {
+        if frame == self.reference {
+            return Some(self);
+        }
+        let t_frame_ref = self.extrinsic(frame)?.pose()?.inverse();
+        let reroot = |e: &mut Extrinsic| -> Option<()> {
+            *e = Extrinsic::from_pose(&t_frame_ref.compose(&e.pose()?), None);
+            Some(())
+        };
+        for c in &mut self.cameras {
+            reroot(&mut c.extrinsic)?;
+        }
+        for l in &mut self.lidars {
+            reroot(&mut l.extrinsic)?;
+        }
+        self.reference = frame.to_string();
+        Some(self)
+    }
+
     /// The camera named `name`.
     pub fn camera(&self, name: &str) -> Option<&CameraCalib> {
         self.cameras.iter().find(|c| c.name == name)
@@ -665,6 +688,48 @@ pub(crate) mod tests {
         let pose = back.extrinsic("evk4_right").unwrap().pose().unwrap();
         let truth = SE3::from_xyz_rpy_deg([0.12, 0.001, -0.002], [0.3, -0.2, 0.5]);
         assert!(pose.inverse().compose(&truth).log().norm() < 1e-9);
+    }
+
+    #[test]
+    fn rerooting_keeps_every_relative_pose_and_names_the_new_reference() {
+        let calib = sample();
+        let pose = |c: &CalibFile, n: &str| c.extrinsic(n).unwrap().pose().unwrap();
+        let rel = |c: &CalibFile, a: &str, b: &str| pose(c, a).inverse().compose(&pose(c, b));
+        let re = calib
+            .clone()
+            .rerooted("evk4_right")
+            .expect("a sensor of the file");
+        assert_eq!(re.reference, "evk4_right");
+        assert!(
+            pose(&re, "evk4_right").log().norm() < 1e-12,
+            "the frame is the identity"
+        );
+        for (a, b) in [
+            ("evk4_left", "evk4_right"),
+            ("evk4_left", "os1"),
+            ("os1", "evk4_right"),
+        ] {
+            let d = rel(&calib, a, b).inverse().compose(&rel(&re, a, b));
+            assert!(
+                d.log().norm() < 1e-12,
+                "T_{a}_{b} changed by {}",
+                d.log().norm()
+            );
+        }
+        // T_right_left = T_ref_right⁻¹ · T_ref_left
+        let want = pose(&calib, "evk4_right")
+            .inverse()
+            .compose(&pose(&calib, "evk4_left"));
+        assert!(want.inverse().compose(&pose(&re, "evk4_left")).log().norm() < 1e-12);
+        assert!(
+            re.extrinsic("evk4_left").unwrap().sigma().is_none(),
+            "σ are dropped"
+        );
+        assert_eq!(
+            calib.clone().rerooted(&calib.reference),
+            Some(calib.clone())
+        );
+        assert!(calib.rerooted("no-such-sensor").is_none());
     }
 
     #[test]
