@@ -805,22 +805,55 @@ impl EventCameraSim<'_> {
                 super::scene::Body::World => t_cam_world,
                 super::scene::Body::Target => t_cam_target,
             };
+            let mut a = [Vector2::zeros(); MAX_MICRO + 1];
+            let mut b = [Vector2::zeros(); MAX_MICRO + 1];
             for k in 0..p.n {
                 let i0 = offset + k;
-                // Contrast across the piece at mid time.
-                let mid3 = iso * (0.5 * (p.point(k) + p.point(k + 1).coords));
-                let (Some(qm), qa, qb) = (
-                    self.camera.project(&mid3.coords),
-                    proj[m / 2][i0],
-                    proj[m / 2][i0 + 1],
-                ) else {
-                    continue;
-                };
+                let (qa, qb) = (proj[m / 2][i0], proj[m / 2][i0 + 1]);
                 let dir = qb - qa;
                 let len = dir.norm();
                 if len.is_nan() || len <= 1e-9 {
                     continue;
                 }
+                for j in 0..=m {
+                    a[j] = proj[j][i0];
+                    b[j] = proj[j][i0 + 1];
+                }
+                let (a, b) = (&a[..=m], &b[..=m]);
+                if a.iter()
+                    .chain(b.iter())
+                    .any(|q| !q.x.is_finite() || !q.y.is_finite())
+                {
+                    continue;
+                }
+                let major_y = dir.y.abs() >= dir.x.abs();
+                let (nr, nc) = if major_y { (h, w) } else { (w, h) };
+                let rc = |v: &Vector2<f64>| if major_y { (v.y, v.x) } else { (v.x, v.y) };
+                let (mut rmin, mut rmax) = (f64::INFINITY, f64::NEG_INFINITY);
+                let (mut cmin, mut cmax) = (f64::INFINITY, f64::NEG_INFINITY);
+                for q in a.iter().chain(b.iter()) {
+                    let (r, c) = rc(q);
+                    rmin = rmin.min(r);
+                    rmax = rmax.max(r);
+                    cmin = cmin.min(c);
+                    cmax = cmax.max(c);
+                }
+                let r_lo = rmin.ceil().max(0.0) as i64;
+                let r_hi = rmax.floor().min(nr as f64 - 1.0) as i64;
+                // No crossing can come of a piece that stays off the sensor's rows or
+                // columns, or does not move (every crossing column lies between the piece's
+                // end points, give or take rounding: hence the 1e-3 px; and a crossing needs
+                // a column that changes): skip its contrast (two undistortions and two ray
+                // casts). The output is the same.
+                let still = a.iter().all(|q| *q == a[0]) && b.iter().all(|q| *q == b[0]);
+                if r_lo > r_hi || cmax < -1e-3 || cmin > nc as f64 - 1.0 + 1e-3 || still {
+                    continue;
+                }
+                // Contrast across the piece at mid time.
+                let mid3 = iso * (0.5 * (p.point(k) + p.point(k + 1).coords));
+                let Some(qm) = self.camera.project(&mid3.coords) else {
+                    continue;
+                };
                 let nrm = Vector2::new(-dir.y, dir.x) / len;
                 let eps = 0.75;
                 let (Some(rp), Some(rm)) = (
@@ -834,26 +867,6 @@ impl EventCameraSim<'_> {
                 if (l_plus - l_minus).abs() < 1e-4 {
                     continue;
                 }
-                let a: Vec<Vector2<f64>> = (0..=m).map(|j| proj[j][i0]).collect();
-                let b: Vec<Vector2<f64>> = (0..=m).map(|j| proj[j][i0 + 1]).collect();
-                if a.iter()
-                    .chain(b.iter())
-                    .any(|q| !q.x.is_finite() || !q.y.is_finite())
-                {
-                    continue;
-                }
-                let major_y = dir.y.abs() >= dir.x.abs();
-                let (nr, nc) = if major_y { (h, w) } else { (w, h) };
-                let rc = |v: &Vector2<f64>| if major_y { (v.y, v.x) } else { (v.x, v.y) };
-                let mut rmin = f64::INFINITY;
-                let mut rmax = f64::NEG_INFINITY;
-                for q in a.iter().chain(b.iter()) {
-                    let (r, _) = rc(q);
-                    rmin = rmin.min(r);
-                    rmax = rmax.max(r);
-                }
-                let r_lo = rmin.ceil().max(0.0) as i64;
-                let r_hi = rmax.floor().min(nr as f64 - 1.0) as i64;
                 let mut cs = [f64::NAN; MAX_MICRO + 1];
                 for r in r_lo..=r_hi {
                     let rf = r as f64;
