@@ -313,7 +313,12 @@ pub fn initialise_rig(
                 }
             }
         }
+        // a lidar that found the target in no scan has been reported so already
+        let found_any = lidar_views
+            .iter()
+            .any(|(&(lj, _), v)| lj == li && !v.is_empty());
         match result {
+            None if !found_any => {}
             None => incomplete.push(format!(
                 "lidar `{}`: no view where both it and camera `{}` saw the target",
                 l.name, anchor.name
