@@ -98,18 +98,30 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         // Root-mean-square error of each parameter over the seeds: one seed's errors are one
         // draw each, so a single table says little about which estimator is more accurate.
         let mut rms: Vec<Row> = Vec::new();
-        for (i, (name, unit, _, _)) in runs[0].iter().enumerate() {
-            let mut ss = (0.0, 0.0, 0usize);
-            for r in &runs {
-                if let Some((n, _, s, j)) = r.get(i)
-                    && n == name
-                {
-                    ss = (ss.0 + s * s, ss.1 + j * j, ss.2 + 1);
-                }
+        let mut partial: Vec<&str> = Vec::new();
+        for (name, unit, _, _) in &runs[0] {
+            let found: Vec<(f64, f64)> = runs
+                .iter()
+                .filter_map(|r| {
+                    r.iter()
+                        .find(|(n, ..)| n == name)
+                        .map(|(_, _, s, j)| (*s, *j))
+                })
+                .collect();
+            if found.len() < runs.len() {
+                partial.push(name);
+                continue;
             }
-            if ss.2 == runs.len() {
-                let k = ss.2 as f64;
-                rms.push((name.clone(), unit, (ss.0 / k).sqrt(), (ss.1 / k).sqrt()));
+            let k = found.len() as f64;
+            let ms =
+                |f: fn(&(f64, f64)) -> f64| found.iter().map(|x| f(x).powi(2)).sum::<f64>() / k;
+            rms.push((name.clone(), unit, ms(|x| x.0).sqrt(), ms(|x| x.1).sqrt()));
+        }
+        for r in &runs[1..] {
+            for (name, ..) in r {
+                if !runs[0].iter().any(|(n, ..)| n == name) {
+                    partial.push(name);
+                }
             }
         }
         println!(
@@ -121,6 +133,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .join(", ")
         );
         print_table(&rms);
+        if !partial.is_empty() {
+            partial.sort_unstable();
+            partial.dedup();
+            println!("not in every seed, left out: {}", partial.join(", "));
+        }
     }
     Ok(())
 }

@@ -115,9 +115,10 @@ fn demo_rig_whose_lidar_never_sees_the_target_still_calibrates_the_cameras() {
         "the lidar is reported with the reason: {:?}",
         result.incomplete
     );
-    assert!(
-        result.incomplete.iter().all(|i| i.contains("lidar `os1`")),
-        "only the lidar is missing: {:?}",
+    assert_eq!(
+        result.incomplete.len(),
+        1,
+        "the lidar is missing, once: {:?}",
         result.incomplete
     );
     assert!(
@@ -141,19 +142,24 @@ fn demo_rig_whose_lidar_never_sees_the_target_still_calibrates_the_cameras() {
         truth.reference, frame,
         "the truth is compared in the same frame"
     );
-    let right = result
+    // the other camera's pose in that frame, against the truth re-expressed in it
+    let other = ["evk4_left", "evk4_right"]
+        .into_iter()
+        .find(|n| *n != frame)
+        .expect("two cameras");
+    let est = result
         .calib
-        .extrinsic("evk4_right")
+        .extrinsic(other)
         .and_then(|e| e.pose())
         .expect("pose");
-    let right_truth = truth
-        .extrinsic("evk4_right")
+    let tru = truth
+        .extrinsic(other)
         .and_then(|e| e.pose())
         .expect("truth");
-    let d = right_truth.inverse().compose(&right);
+    let d = tru.inverse().compose(&est);
     assert!(
         d.rotation().angle().to_degrees() < 0.05 && d.translation().norm() < 0.001,
-        "T_{frame}_evk4_right against the truth: {}°, {} m",
+        "T_{frame}_{other} against the truth: {}°, {} m",
         d.rotation().angle().to_degrees(),
         d.translation().norm()
     );

@@ -275,8 +275,9 @@ pub fn mi_views(
 }
 
 /// Refines `T_cam_lidar` of every view by maximising MI (coarse to fine, from `t_ref`), and
-/// moves the camera (or the lidar, when the camera is the reference) to the refined pose when
-/// MI rose and the move is within the options' bounds.
+/// moves the camera (or the lidar, when the camera is `reference`, the sensor whose frame
+/// `t_ref` is in) to the refined pose when MI rose and the move is within the options'
+/// bounds.
 pub fn refine_views(
     views: &[MiView],
     t_ref: &mut BTreeMap<String, SE3>,

@@ -458,6 +458,13 @@ pub fn calibrate_stages(
     progress.finish(&rig_init.summary);
     let t_ref_init = rig_init.t_ref_sensor.clone();
 
+    // the rig frame: the reference's, or the anchor camera's when the reference could not be
+    // placed (the calib file then names that camera as its reference)
+    let frame: String = rig_init
+        .frame
+        .clone()
+        .unwrap_or_else(|| plan.reference.clone());
+
     // 5b. mutual information
     let mut mi_data = Vec::new();
     let mut mi_steps = Vec::new();
@@ -497,12 +504,8 @@ pub fn calibrate_stages(
                     v.points_per_sweep
                 ));
             }
-            mi_steps = mi_views::refine_views(
-                &mi_data,
-                &mut rig_init.t_ref_sensor,
-                &plan.reference,
-                &options.mi,
-            );
+            mi_steps =
+                mi_views::refine_views(&mi_data, &mut rig_init.t_ref_sensor, &frame, &options.mi);
             for s in &mi_steps {
                 progress.message(&s.describe());
             }
@@ -514,9 +517,8 @@ pub fn calibrate_stages(
         }
     }
 
-    // 6. joint, in the reference's frame (or the anchor camera's when the reference could
-    // not be placed: it is the rig frame then, and the calib file says so)
-    let frame: &str = rig_init.frame.as_deref().unwrap_or(&plan.reference);
+    // 6. joint, in the rig frame
+    let frame = frame.as_str();
     progress.stage("joint solve", None);
     let mut graph = RigGraph {
         sigma_px: options.sigma_px,

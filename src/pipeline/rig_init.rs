@@ -313,12 +313,12 @@ pub fn initialise_rig(
                 }
             }
         }
-        // a lidar that found the target in no scan has been reported so already
-        let found_any = lidar_views
-            .iter()
-            .any(|(&(lj, _), v)| lj == li && !v.is_empty());
+        // a lidar that was searched for the target and found it in no scan has been
+        // reported so already
+        let mine = || lidar_views.iter().filter(|((lj, _), _)| *lj == li);
+        let found_none = mine().next().is_some() && mine().all(|(_, v)| v.is_empty());
         match result {
-            None if !found_any => {}
+            None if found_none => {}
             None => incomplete.push(format!(
                 "lidar `{}`: no view where both it and camera `{}` saw the target",
                 l.name, anchor.name
@@ -334,22 +334,20 @@ pub fn initialise_rig(
             Some(Err(e)) => incomplete.push(format!("lidar `{}`: SDP initialisation: {e}", l.name)),
         }
     }
-    // into the reference frame
-    let Some(t_anchor_ref) = t_anchor.get(&plan.reference).copied() else {
-        warnings.push(format!(
-            "the reference `{}` could not be placed; poses are relative to `{}`, the calib \
-             file's reference",
-            plan.reference, anchor.name
-        ));
-        out.t_ref_sensor = t_anchor;
-        out.frame = Some(anchor.name.clone());
-        for (v, t) in &anchor.poses {
-            out.t_ref_target.insert(*v, *t);
+    // into the reference frame; when the reference could not be placed, the anchor's frame
+    // is the rig frame (and the views are placed in it all the same)
+    let t_ref_anchor = match t_anchor.get(&plan.reference) {
+        Some(t_anchor_ref) => t_anchor_ref.inverse(),
+        None => {
+            warnings.push(format!(
+                "the reference `{}` could not be placed; poses are relative to `{}`, the \
+                 calib file's reference",
+                plan.reference, anchor.name
+            ));
+            out.frame = Some(anchor.name.clone());
+            SE3::IDENTITY
         }
-        out.summary = parts.join("; ");
-        return out;
     };
-    let t_ref_anchor = t_anchor_ref.inverse();
     for (name, t) in &t_anchor {
         out.t_ref_sensor
             .insert(name.clone(), t_ref_anchor.compose(t));
