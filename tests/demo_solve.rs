@@ -169,7 +169,7 @@ fn demo_rig_whose_lidar_never_sees_the_target_still_calibrates_the_cameras() {
         for n in ["fx", "fy", "cx", "cy"] {
             let e =
                 cam.intrinsics.get(n).expect("estimate") - tcam.intrinsics.get(n).expect("truth");
-            // this version, left / right: fx +0.02 / −0.08, cx +0.16 / +0.24 px
+            // this version, left / right: fx −0.06 / −0.05, cx +0.05 / −0.13, cy +0.05 / +0.30 px
             assert!(e.abs() < 0.5, "{name} {n} error {e} px");
         }
     }

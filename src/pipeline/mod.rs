@@ -460,10 +460,7 @@ pub fn calibrate_stages(
 
     // the rig frame: the reference's, or the anchor camera's when the reference could not be
     // placed (the calib file then names that camera as its reference)
-    let frame: String = rig_init
-        .frame
-        .clone()
-        .unwrap_or_else(|| plan.reference.clone());
+    let frame = rig_init.frame_or(&plan.reference).to_string();
 
     // 5b. mutual information
     let mut mi_data = Vec::new();

@@ -286,7 +286,7 @@ pub fn build_calibration(
             })
             .collect(),
     };
-    let frame = rig_init.frame.as_deref().unwrap_or(&plan.reference);
+    let frame = rig_init.frame_or(&plan.reference);
     let mut calib = CalibFile::new(&plan.rig, frame, provenance);
     let sigma = |k: &Key| -> Option<Vec<f64>> {
         sigmas.as_ref()?.get(k).map(|s| s.iter().copied().collect())

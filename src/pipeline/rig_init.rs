@@ -49,6 +49,14 @@ pub struct RigInit {
     pub summary: String,
 }
 
+impl RigInit {
+    /// The sensor every pose is relative to: [`frame`](Self::frame) when the plan's
+    /// `reference` could not be placed, else `reference` itself.
+    pub fn frame_or<'a>(&'a self, reference: &'a str) -> &'a str {
+        self.frame.as_deref().unwrap_or(reference)
+    }
+}
+
 /// Rotation mean (chordal, projected back onto SO(3)) and translation mean.
 fn mean_pose(poses: &[SE3]) -> Option<SE3> {
     if poses.is_empty() {
