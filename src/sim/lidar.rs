@@ -101,13 +101,6 @@ pub struct LidarSim {
 }
 
 impl LidarSim {
-    /// Beam direction (unit) in the lidar frame.
-    pub fn beam_direction(&self, ring: usize, column: u32) -> Vector3<f64> {
-        let e = self.config.preset.elevations_rad[ring];
-        let th = std::f64::consts::TAU * column as f64 / self.config.preset.columns_per_rev as f64;
-        Vector3::new(e.cos() * th.cos(), e.cos() * th.sin(), e.sin())
-    }
-
     /// Revolution `index`, starting at `index / rate` seconds.
     pub fn sweep(&self, scene: &Scene, rig: &Trajectory, index: u64) -> LidarSweep {
         let p = &self.config.preset;
@@ -118,8 +111,9 @@ impl LidarSim {
         let noise = Normal::new(0.0, self.config.range_noise_sigma_m.max(0.0))
             .expect("a non-negative, finite σ is a valid normal distribution");
         let mut points = Vec::with_capacity(n_cols as usize * p.beams());
-        // `beam_direction`'s factors, each computed once: per ring its elevation's cos and
-        // sin, per column its azimuth's (the same operations, so the same bits).
+        // A beam's unit direction in the lidar frame is (cos e·cos θ, cos e·sin θ, sin e) for
+        // its ring's elevation e and its column's azimuth θ: the factors are computed once per
+        // ring and once per column.
         let elevation: Vec<(f64, f64)> = p
             .elevations_rad
             .iter()
