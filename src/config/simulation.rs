@@ -87,6 +87,22 @@ pub enum MotionKind {
     /// The rig sweeps: sinusoidal translation and rotation about all three axes with
     /// incommensurate frequencies, so every direction gets excited.
     Sweep,
+    /// The rig slides back and forth along `axis` without turning: one sinusoid of
+    /// `amplitude_m` and `period_s`, as on a rail. An event camera sees no events from
+    /// edges that run along its motion, so a slide is how a degenerate recording (lines of
+    /// one direction only) is simulated.
+    Slide,
+}
+
+impl MotionKind {
+    /// The name in the rig file.
+    pub fn key(self) -> &'static str {
+        match self {
+            MotionKind::Static => "static",
+            MotionKind::Sweep => "sweep",
+            MotionKind::Slide => "slide",
+        }
+    }
 }
 
 /// One segment of rig motion.
@@ -97,12 +113,16 @@ pub struct MotionSegment {
     pub span_s: Spanned<[f64; 2]>,
     /// The motion kind.
     pub kind: Spanned<MotionKind>,
-    /// Peak translation of a sweep, metres. Default 0.3.
+    /// Peak translation of a sweep or slide, metres. Default 0.3.
     pub amplitude_m: Option<Spanned<f64>>,
-    /// Peak rotation of a sweep, degrees. Default 15.
+    /// Peak rotation of a sweep, degrees. Default 15. Not for a slide, which does not turn.
     pub amplitude_deg: Option<Spanned<f64>>,
-    /// Period of the slowest sweep component, seconds (> 0). Default 4.
+    /// Period of the slowest sweep component, or of the slide, seconds (> 0). Default 4.
     pub period_s: Option<Spanned<f64>>,
+    /// Direction of a slide, any non-zero length, in the moving frame at rest: the
+    /// reference sensor's for `motion`, the target's own for `target_motion`. Required for
+    /// `kind = "slide"` and only for it.
+    pub axis: Option<Spanned<[f64; 3]>>,
 }
 
 impl MotionSegment {

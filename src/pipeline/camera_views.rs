@@ -321,36 +321,72 @@ pub fn camera_views(
     out.into_iter().map(|(cv, _)| cv).collect()
 }
 
-/// When every detection of `views` runs within `max_deg` of one image direction: the largest
-/// angle of a detection from their length-weighted mean direction (degrees) and how many
-/// there are. Lines of one direction leave the intrinsics unobservable (and the matcher, which
-/// needs two directions, finds nothing), so a camera that sees only those is told so.
-pub fn one_direction(views: &[CameraView], max_deg: f64) -> Option<(f64, usize)> {
-    let dirs: Vec<(f64, f64)> = views
+/// The image direction most of a camera's detections run along: the undirected angle whose
+/// `±max_deg` holds the most detected line length. Lines of one direction leave the
+/// intrinsics unobservable (and the matcher, which needs two directions, finds nothing), so
+/// a camera whose detections are nearly all of one direction is told so. Measured by length
+/// so that a few short stray detections (noise, a corner of the room) do not hide it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DominantDirection {
+    /// The direction, degrees in `[0, 180)` from the image's +u axis towards +v (the
+    /// length-weighted mean of the lines within the band).
+    pub angle_deg: f64,
+    /// The share of all detected line length within `±max_deg` of it, in `[0, 1]`.
+    pub share: f64,
+    /// Detections within the band.
+    pub lines: usize,
+    /// All detections (of non-zero length).
+    pub of: usize,
+}
+
+/// The [`DominantDirection`] of the detections of `views`; `None` with fewer than two.
+pub fn dominant_direction(views: &[CameraView], max_deg: f64) -> Option<DominantDirection> {
+    use std::f64::consts::PI;
+    let mut dirs: Vec<(f64, f64)> = views
         .iter()
         .flat_map(|v| &v.observed)
         .filter_map(|o| {
             let d = o.b - o.a;
             let len = d.norm();
-            (len > 1e-9).then(|| (d.y.atan2(d.x), len))
+            (len > 1e-9 && len.is_finite()).then(|| (d.y.atan2(d.x).rem_euclid(PI), len))
         })
         .collect();
-    if dirs.len() < 2 {
+    let n = dirs.len();
+    if n < 2 {
         return None;
     }
-    // undirected lines: average the doubled angles
-    let (c, s) = dirs.iter().fold((0.0, 0.0), |(c, s), &(th, w)| {
-        (c + w * (2.0 * th).cos(), s + w * (2.0 * th).sin())
+    dirs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let total: f64 = dirs.iter().map(|d| d.1).sum();
+    let width = 2.0 * max_deg.to_radians();
+    // the angle at `k` of the list repeated once, half a turn on, for bands across 0°
+    let at = |k: usize| dirs[k % n].0 + if k >= n { PI } else { 0.0 };
+    // bands starting at each line: [θ_i, θ_i + width]; two pointers over the repeated list
+    let (mut best, mut best_i, mut best_j) = (f64::NEG_INFINITY, 0, 0);
+    let (mut j, mut inside) = (0usize, 0.0);
+    for i in 0..n {
+        if j < i {
+            j = i;
+            inside = 0.0;
+        }
+        while j < i + n && at(j) <= at(i) + width {
+            inside += dirs[j % n].1;
+            j += 1;
+        }
+        if inside > best {
+            (best, best_i, best_j) = (inside, i, j);
+        }
+        inside -= dirs[i].1;
+    }
+    let (sum_w, sum_wa) = (best_i..best_j).fold((0.0, 0.0), |(w, wa), k| {
+        let l = dirs[k % n].1;
+        (w + l, wa + l * at(k))
     });
-    let mean = 0.5 * s.atan2(c);
-    let spread = dirs
-        .iter()
-        .map(|&(th, _)| {
-            let d = (th - mean).rem_euclid(std::f64::consts::PI);
-            d.min(std::f64::consts::PI - d).to_degrees()
-        })
-        .fold(0.0, f64::max);
-    (spread <= max_deg).then_some((spread, dirs.len()))
+    Some(DominantDirection {
+        angle_deg: (sum_wa / sum_w).rem_euclid(PI).to_degrees(),
+        share: best / total,
+        lines: best_j - best_i,
+        of: n,
+    })
 }
 
 /// `K` of a camera's pinhole part.
@@ -385,19 +421,40 @@ mod tests {
     }
 
     #[test]
-    fn detections_of_one_direction_are_recognised_crossing_ones_are_not() {
+    fn the_dominant_direction_weighs_lines_by_length() {
         // stripes at about 30°, drawn either way round, in two views
         let a = view(&[([0.0, 0.0], [100.0, 57.7]), ([300.0, 200.0], [100.0, 85.5])]);
         let b = view(&[([10.0, 400.0], [210.0, 516.0])]);
-        let (spread, n) = one_direction(&[a.clone(), b.clone()], 3.0).expect("one direction");
-        assert_eq!(n, 3);
-        assert!(spread < 1.0, "{spread}");
-        // a crossing line anywhere breaks it
-        let c = view(&[([0.0, 0.0], [0.0, 100.0])]);
-        assert!(one_direction(&[a, b, c], 3.0).is_none());
+        let d = dominant_direction(&[a.clone(), b.clone()], 3.0).expect("three lines");
+        assert_eq!((d.lines, d.of), (3, 3));
+        assert!((d.share - 1.0).abs() < 1e-12, "{d:?}");
+        assert!((d.angle_deg - 30.0).abs() < 0.1, "{d:?}");
+        // a short crossing line lowers the share by its length only
+        let c = view(&[([0.0, 0.0], [0.0, 20.0])]);
+        let d = dominant_direction(&[a.clone(), b.clone(), c], 3.0).expect("four lines");
+        assert_eq!((d.lines, d.of), (3, 4));
+        let stripes = 115.453 + 230.457 + 231.206;
+        assert!((d.share - stripes / (stripes + 20.0)).abs() < 1e-3, "{d:?}");
+        // an equally long crossing family: half
+        let e = view(&[([0.0, 0.0], [-115.6, 200.2])]);
+        let d = dominant_direction(&[b, e], 3.0).expect("two lines");
+        assert!((d.share - 0.5).abs() < 0.01 && d.lines == 1, "{d:?}");
         assert!(
-            one_direction(&[view(&[])], 3.0).is_none(),
+            dominant_direction(&[view(&[])], 3.0).is_none(),
             "nothing detected"
         );
+    }
+
+    #[test]
+    fn a_band_across_zero_degrees_is_one_direction() {
+        // near-horizontal lines at +1° and 179° (= −1°): one band of ±3° across 0°
+        let v = view(&[
+            ([0.0, 0.0], [100.0, 1.745]),
+            ([0.0, 10.0], [100.0, 8.255]),
+            ([0.0, 20.0], [-100.0, 21.745]),
+        ]);
+        let d = dominant_direction(&[v], 3.0).expect("three lines");
+        assert_eq!(d.lines, 3, "{d:?}");
+        assert!(d.angle_deg < 1.0 || d.angle_deg > 179.0, "{d:?}");
     }
 }

@@ -193,6 +193,10 @@ pub struct CameraStage {
 /// of one direction cannot calibrate it (the same angle rig validation uses for targets).
 use crate::config::ONE_DIRECTION_DEG;
 
+/// A camera's detections count as of one direction when at least this share of their length
+/// runs within ±[`ONE_DIRECTION_DEG`] of one image direction.
+const ONE_DIRECTION_SHARE: f64 = 0.9;
+
 /// A finished calibration.
 #[derive(Debug)]
 pub struct Calibration {
@@ -1016,16 +1020,22 @@ fn camera_stage(
                 why.push(f.clone());
             }
         }
-        let parallel = camera_views::one_direction(&views, ONE_DIRECTION_DEG).map_or(
-            String::new(),
-            |(spread, n)| {
+        let parallel = camera_views::dominant_direction(&views, ONE_DIRECTION_DEG)
+            .filter(|d| d.share >= ONE_DIRECTION_SHARE)
+            .map_or(String::new(), |d| {
                 format!(
-                    "; all {n} detected lines run within {spread:.1}° of one image direction: \
-                     lines of one direction leave fx, fy, cx, cy and the distortion \
-                     unobservable, the target must show edges in two directions or more"
+                    "; {:.0} % of the detected line length ({} of {} lines) runs within \
+                     ±{ONE_DIRECTION_DEG}° of one image direction ({:.0}° from the image's x \
+                     axis): lines of one direction leave fx, fy, cx, cy and the distortion \
+                     unobservable, the target must show edges in two directions or more (an \
+                     event camera sees no edge that runs along its motion: move it across \
+                     both)",
+                    100.0 * d.share,
+                    d.lines,
+                    d.of,
+                    d.angle_deg
                 )
-            },
-        );
+            });
         return Err(format!(
             "the target was matched in {} of {} views, at least 3 are needed (first reasons: \
              {}){parallel}",

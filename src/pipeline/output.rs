@@ -9,6 +9,7 @@
 use std::fmt::Write;
 use std::io::Read;
 
+use nalgebra::Vector3;
 use sha2::{Digest, Sha256};
 
 use super::rig_graph::{GraphSolution, RigGraph};
@@ -137,6 +138,7 @@ fn weak_intrinsics_warnings(
             &WeakIntrinsicsOptions::default(),
         );
         let Some(weak) = weak else { continue };
+        let turn = focal_distance_cause(graph, &kept, &weak);
         // a relatively weak direction still known to a pixel or so (cx, cy of the demo:
         // σ 1 px against 0.2 px for the focal lengths) is not worth a warning
         let worst_px = weak
@@ -145,7 +147,7 @@ fn weak_intrinsics_warnings(
             .map(|d| d.sigma_px)
             .fold(0.0, f64::max);
         if let Some(text) = weak.warning().filter(|_| worst_px > WEAK_INTRINSICS_PX) {
-            out.push(format!("camera `{}`: {text}", c.name));
+            out.push(format!("camera `{}`: {turn}{text}", c.name));
             continue;
         }
         // all four weak alike (the relative test above sees nothing): in absolute terms
@@ -156,7 +158,7 @@ fn weak_intrinsics_warnings(
         if !weak_abs.is_empty() {
             let cause = weak.cause();
             out.push(format!(
-                "camera `{}`: {cause}its lines leave the intrinsics weakly observed ({}; more \
+                "camera `{}`: {turn}{cause}its lines leave the intrinsics weakly observed ({}; more \
                  than {WEAK_INTRINSICS_PX} px of image displacement): show it lines in more \
                  directions, across the image",
                 c.name,
@@ -165,6 +167,107 @@ fn weak_intrinsics_warnings(
         }
     }
     out
+}
+
+/// The cause of weak focal lengths on a planar target: the focal length trades with the
+/// target's distance. That is Zhang's degenerate case, views that barely tilt the board:
+/// every view's homography then gives the image of the absolute conic nearly the same two
+/// constraints. It is recognised by either sign: the solved plane normals span less than
+/// [`MIN_TILT_SPREAD_DEG`] (the text then says how little), or a weak direction is a common
+/// scale of `fx` and `fy` (one sign, both weights at least [`COMMON_SCALE_WEIGHT`]), which
+/// the solved normals may hide because a wrong focal length tilts the solved poses. Empty
+/// when fx and fy are not weak, the target is not planar, or the lines are parallel (a
+/// cause of its own).
+fn focal_distance_cause(
+    graph: &RigGraph,
+    kept: &[&super::rig_graph::LineObs],
+    weak: &crate::init::weak_intrinsics::WeakIntrinsics,
+) -> String {
+    let weight = |d: &crate::init::weak_intrinsics::WeakDirection, name: &str| {
+        d.components
+            .iter()
+            .find(|(c, _)| *c == name)
+            .map_or(0.0, |(_, w)| *w)
+    };
+    let common_scale = weak.directions.iter().any(|d| {
+        let (wx, wy) = (weight(d, "fx"), weight(d, "fy"));
+        wx * wy > 0.0 && wx.abs().min(wy.abs()) >= COMMON_SCALE_WEIGHT
+    });
+    let names = weak.weak_names();
+    let focal_weak = names.contains(&"fx") || names.contains(&"fy");
+    if !focal_weak || !weak.cause().is_empty() || !lines_coplanar(&graph.model_lines) {
+        return String::new();
+    }
+    let mut views: Vec<u32> = kept.iter().map(|o| o.view).collect();
+    views.sort_unstable();
+    views.dedup();
+    // the plane's normal in the rig frame, sign-agnostic: turning the board about its
+    // normal, or matching a symmetric board the other way round, leaves the degeneracy
+    let normal = model_plane_normal(&graph.model_lines);
+    let normals: Vec<Vector3<f64>> = views
+        .iter()
+        .filter_map(|v| graph.target_poses.get(v).map(|t| *t.rotation() * normal))
+        .collect();
+    let mut turn = 0.0f64;
+    for (i, a) in normals.iter().enumerate() {
+        for b in &normals[i + 1..] {
+            turn = turn.max(a.dot(b).abs().min(1.0).acos());
+        }
+    }
+    let turn = turn.to_degrees();
+    let barely_tilts = normals.len() >= 2 && turn < MIN_TILT_SPREAD_DEG;
+    if !(common_scale || barely_tilts) {
+        return String::new();
+    }
+    let tilt = if barely_tilts {
+        format!(
+            " (its plane's normal turns by at most {turn:.1}° over its {} views)",
+            normals.len()
+        )
+    } else {
+        String::new()
+    };
+    format!(
+        "the focal length trades with the planar target's distance, the sign of views that \
+         barely tilt the target{tilt}: tilt the target or the camera by \
+         {MIN_TILT_SPREAD_DEG}° or more between views; "
+    )
+}
+
+/// A weak direction whose `fx` and `fy` weights have one sign and are both at least this is
+/// a common focal scale (`(1, 1)/√2` has 0.71).
+const COMMON_SCALE_WEIGHT: f64 = 0.5;
+
+/// The tilt a planar target's views should span (degrees between plane normals). When the
+/// solved normals span less, the warning of a weak focal scale says how little. They are the
+/// solved poses' normals, which a wrong focal length itself tilts (a slide that does not
+/// turn at all gave 8.7° and 18.6° in `tests/degenerate_recordings.rs`' rigs), so the
+/// figure is a hint, not the test.
+const MIN_TILT_SPREAD_DEG: f64 = 20.0;
+
+/// The eigen-decomposition of the scatter of the model lines' endpoints about their mean.
+fn endpoint_scatter(lines: &[[Vector3<f64>; 2]]) -> nalgebra::SymmetricEigen<f64, nalgebra::U3> {
+    let points: Vec<Vector3<f64>> = lines.iter().flatten().copied().collect();
+    let mean = points.iter().sum::<Vector3<f64>>() / (points.len().max(1) as f64);
+    let scatter = points.iter().fold(nalgebra::Matrix3::zeros(), |s, p| {
+        s + (p - mean) * (p - mean).transpose()
+    });
+    scatter.symmetric_eigen()
+}
+
+/// Whether the model lines' endpoints lie in one plane (to 1e-9 of their extent).
+fn lines_coplanar(lines: &[[Vector3<f64>; 2]]) -> bool {
+    if lines.len() < 2 {
+        return true;
+    }
+    let eig = endpoint_scatter(lines).eigenvalues;
+    eig.min() <= 1e-18 * eig.max().max(f64::MIN_POSITIVE)
+}
+
+/// The unit normal of a planar target's model lines (target frame; either sign).
+fn model_plane_normal(lines: &[[Vector3<f64>; 2]]) -> Vector3<f64> {
+    let eig = endpoint_scatter(lines);
+    eig.eigenvectors.column(eig.eigenvalues.imin()).into_owned()
 }
 
 /// Weak intrinsics are reported when their σ moves the farthest observed point by more than
@@ -602,8 +705,12 @@ mod tests {
 
     /// One pinhole camera (f = 1000 px, 640×480) seeing a planar target at ~1.5 m in five
     /// views, the model lines `lines` (target frame), 12 points per line with ±0.3 px of
-    /// deterministic noise; solved, with the covariance of its intrinsics.
-    fn solved(lines: &[[Vector3<f64>; 2]]) -> (RigGraph, GraphSolution, crate::solve::Covariance) {
+    /// deterministic noise; solved, with the covariance of its intrinsics. `turn` scales the
+    /// views' rotations (0: they differ by translation only).
+    fn solved_turning(
+        lines: &[[Vector3<f64>; 2]],
+        turn: f64,
+    ) -> (RigGraph, GraphSolution, crate::solve::Covariance) {
         let truth = [1000.0, 1000.0, 320.0, 240.0];
         let cam = CameraModelKind::PinholeNone
             .build(&truth)
@@ -629,9 +736,9 @@ mod tests {
                 0.1 * a,
                 -0.05 * a,
                 1.5 + 0.2 * a,
-                0.3 * a,
-                -0.25 * a + 0.05,
-                0.1 * a,
+                0.3 * a * turn,
+                (-0.25 * a + 0.05) * turn + 0.3 * (1.0 - turn),
+                0.1 * a * turn,
             ));
             graph.target_poses.insert(view, pose);
             for l in lines {
@@ -667,6 +774,18 @@ mod tests {
         (graph, solution, cov)
     }
 
+    fn solved(lines: &[[Vector3<f64>; 2]]) -> (RigGraph, GraphSolution, crate::solve::Covariance) {
+        solved_turning(lines, 1.0)
+    }
+
+    fn grid() -> Vec<[Vector3<f64>; 2]> {
+        let mut lines = stripes();
+        for y in [-0.2, -0.05, 0.1, 0.2] {
+            lines.push([Vector3::new(-0.3, y, 0.0), Vector3::new(0.3, y, 0.0)]);
+        }
+        lines
+    }
+
     /// A near-vertical model line through `(x, 0)`, turned by `tilt_deg`.
     fn vertical(x: f64, tilt_deg: f64) -> [Vector3<f64>; 2] {
         let d = 0.25 * tilt_deg.to_radians().tan();
@@ -696,11 +815,42 @@ mod tests {
 
     #[test]
     fn crossing_lines_give_no_weak_intrinsics_warning() {
-        let mut lines = stripes();
-        for y in [-0.2, -0.05, 0.1, 0.2] {
-            lines.push([Vector3::new(-0.3, y, 0.0), Vector3::new(0.3, y, 0.0)]);
-        }
-        let (graph, solution, cov) = solved(&lines);
+        let (graph, solution, cov) = solved(&grid());
         assert!(weak_intrinsics_warnings(&graph, &solution, &cov).is_empty());
+    }
+
+    #[test]
+    fn a_planar_target_seen_at_one_orientation_warns_of_the_focal_lengths() {
+        // the same crossing grid, tilted by 17° but never turned between views
+        let (graph, solution, cov) = solved_turning(&grid(), 0.0);
+        let w = weak_intrinsics_warnings(&graph, &solution, &cov);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].starts_with(
+                "camera `cam`: the focal length trades with the planar target's distance, the \
+                 sign of views that barely tilt the target (its plane's normal turns by at most \
+                 0."
+            ),
+            "{w:?}"
+        );
+        assert!(
+            w[0].contains("; fx, fy and cx are weakly observed"),
+            "{w:?}"
+        );
+        // a non-planar target at one orientation: one view fixes K, no such cause
+        let mut lines = grid();
+        lines.push([Vector3::new(-0.3, -0.2, 0.0), Vector3::new(-0.3, -0.2, 0.3)]);
+        lines.push([Vector3::new(0.3, 0.2, 0.0), Vector3::new(0.3, 0.2, 0.3)]);
+        let (graph, solution, cov) = solved_turning(&lines, 0.0);
+        let w = weak_intrinsics_warnings(&graph, &solution, &cov);
+        assert!(w.iter().all(|w| !w.contains("barely tilt")), "{w:?}");
+    }
+
+    #[test]
+    fn coplanarity_of_model_lines() {
+        assert!(lines_coplanar(&grid()));
+        let mut lines = grid();
+        lines.push([Vector3::zeros(), Vector3::new(0.0, 0.0, 0.1)]);
+        assert!(!lines_coplanar(&lines));
     }
 }

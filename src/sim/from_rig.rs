@@ -158,6 +158,18 @@ pub enum FromRigError {
     /// The motion segments do not make a trajectory.
     #[error("simulation.motion: {0}")]
     Motion(#[from] TrajectoryError),
+    /// A `slide` segment without a usable `axis`.
+    #[error(
+        "simulation: the `slide` segment over [{}, {}] s needs a finite, non-zero `axis`, found {}",
+        span_s[0], span_s[1],
+        axis.map_or("none".to_string(), |a| format!("[{}, {}, {}]", a[0], a[1], a[2]))
+    )]
+    SlideAxis {
+        /// The segment's span, seconds.
+        span_s: [f64; 2],
+        /// The axis given, if any.
+        axis: Option<[f64; 3]>,
+    },
 }
 
 /// Maps a (validated) rig file onto the [`Recording`] that simulates it; see the module doc
@@ -694,6 +706,29 @@ pub fn rig_trajectory(
                 Motion::Oscillation {
                     translation: [axis(0), axis(1), axis(2)],
                     rotation: [axis(3), axis(4), axis(5)],
+                    ramp_s: 1.0_f64.min(0.25 * (b - a)),
+                }
+            }
+            MotionKind::Slide => {
+                let given = m.axis.as_ref().map(|a| **a);
+                let unit = given
+                    .map(Vector3::from)
+                    .filter(|v| v.iter().all(|c| c.is_finite()))
+                    .and_then(|v| v.try_normalize(1e-12))
+                    .ok_or(FromRigError::SlideAxis {
+                        span_s: [a, b],
+                        axis: given,
+                    })?;
+                let along = |k: usize| {
+                    vec![Harmonic {
+                        amplitude: m.amplitude_m() * unit[k],
+                        frequency_hz: 1.0 / m.period_s(),
+                        phase_rad: 0.0,
+                    }]
+                };
+                Motion::Oscillation {
+                    translation: [along(0), along(1), along(2)],
+                    rotation: [Vec::new(), Vec::new(), Vec::new()],
                     ramp_s: 1.0_f64.min(0.25 * (b - a)),
                 }
             }

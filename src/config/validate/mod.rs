@@ -11,7 +11,7 @@ use super::camera_model::{CameraModel, models_with};
 use super::capture::CaptureUse;
 use super::diagnostic::Diagnostic;
 use super::rig::{RIG_FILE_VERSION, RigFile, SensorKind};
-use super::simulation::{SensorPreset, Simulation};
+use super::simulation::{MotionKind, MotionSegment, SensorPreset, Simulation};
 use super::source::{DataSource, SourceKind, SourceKindName};
 use super::span::Spanned;
 use super::suggest::{nearest, one_of};

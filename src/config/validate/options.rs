@@ -105,41 +105,90 @@ pub(super) fn check_simulation(c: &mut Checker<'_>, rig: &RigFile, sim: &Simulat
             ),
         );
     }
-    let duration = *sim.duration_s;
+    check_motion(c, &sim.motion, "simulation.motion", *sim.duration_s);
+    check_motion(
+        c,
+        &sim.target_motion,
+        "simulation.target_motion",
+        *sim.duration_s,
+    );
+}
+
+/// The segments of `simulation.motion` or `simulation.target_motion` (`what`): spans inside
+/// the recording and apart, positive periods and amplitudes, and a slide's `axis` (only a
+/// slide has one, and it does not turn).
+fn check_motion(c: &mut Checker<'_>, segments: &[MotionSegment], what: &str, duration: f64) {
     let mut spans: Vec<(f64, f64, &Spanned<[f64; 2]>)> = Vec::new();
-    for m in &sim.motion {
+    for m in segments {
         let [start, end] = *m.span_s;
         if !(start.is_finite() && end.is_finite() && start >= 0.0 && end > start) {
             c.at(
                 &m.span_s,
-                format!("simulation.motion span_s [{start}, {end}] must satisfy 0 ≤ start < end"),
+                format!("{what} span_s [{start}, {end}] must satisfy 0 ≤ start < end"),
             );
         } else {
             if end > duration {
                 c.at(
                     &m.span_s,
-                    format!(
-                        "simulation.motion span_s ends at {end} s, after duration_s ({duration} s)"
-                    ),
+                    format!("{what} span_s ends at {end} s, after duration_s ({duration} s)"),
                 );
             }
             spans.push((start, end, &m.span_s));
         }
         if let Some(p) = &m.period_s {
-            c.positive(p, "simulation.motion period_s");
+            c.positive(p, &format!("{what} period_s"));
         }
         if let Some(a) = &m.amplitude_m {
-            c.non_negative(a, "simulation.motion amplitude_m");
+            c.non_negative(a, &format!("{what} amplitude_m"));
         }
         if let Some(a) = &m.amplitude_deg {
-            c.non_negative(a, "simulation.motion amplitude_deg");
+            c.non_negative(a, &format!("{what} amplitude_deg"));
+        }
+        let slide = *m.kind == MotionKind::Slide;
+        match &m.axis {
+            None if slide => {
+                c.at(
+                    &m.kind,
+                    format!("a `slide` segment of {what} needs an `axis`"),
+                )
+                .hint("e.g. `axis = [1.0, 0.0, 0.0]` slides along the moving frame's x");
+            }
+            Some(axis) if !slide => {
+                c.at(
+                    axis,
+                    format!(
+                        "`axis` applies only to `kind = \"slide\"`, this {what} segment is `{}`",
+                        m.kind.key()
+                    ),
+                )
+                .also(m.kind.span(), "the segment's kind");
+            }
+            Some(axis) if axis.iter().any(|v| !v.is_finite()) || axis.iter().all(|&v| v == 0.0) => {
+                c.at(
+                    axis,
+                    format!(
+                        "{what} axis must be a finite, non-zero direction, found {}",
+                        fmt_arr(&**axis)
+                    ),
+                );
+            }
+            Some(_) | None => {}
+        }
+        if slide && let Some(a) = &m.amplitude_deg {
+            c.at(
+                a,
+                format!(
+                    "a `slide` segment of {what} does not turn: `amplitude_deg` does not apply"
+                ),
+            )
+            .hint("use `kind = \"sweep\"` for a motion that turns");
         }
     }
     spans.sort_by(|a, b| a.0.total_cmp(&b.0));
     for w in spans.windows(2) {
         if w[1].0 < w[0].1 {
             let first = w[0].2.span();
-            c.at(w[1].2, "simulation.motion segments overlap")
+            c.at(w[1].2, format!("{what} segments overlap"))
                 .also(first, "overlapping segment");
         }
     }
