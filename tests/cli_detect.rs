@@ -215,3 +215,80 @@ fn an_ecd_text_slice_gives_lines() {
     let lines = json["lines"].as_array().expect("lines");
     assert!(lines.len() >= 4, "{t}\n{json}");
 }
+
+/// The events `rigcal detect` reports per window, from its progress lines.
+fn window_events(t: &str) -> Vec<usize> {
+    t.lines()
+        .filter(|l| l.starts_with("window "))
+        .map(|l| {
+            let words: Vec<&str> = l.split_whitespace().collect();
+            let at = words
+                .iter()
+                .position(|w| *w == "events")
+                .expect("an events count");
+            words[at - 1].parse().expect("a number of events")
+        })
+        .collect()
+}
+
+#[test]
+fn run_middles_select_the_events_as_the_solve_reads_them() {
+    use rigcal::events::hysteresis::RunSelection;
+    use rigcal::pipeline::inputs::read_event_spans_by_runs;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let raw = synthetic_raw(dir.path());
+    // a capture that starts after the first event: the pixels' history and the runs
+    // before the first window count
+    let plain = write_rig(
+        dir.path(),
+        [1280, 720],
+        "{ raw = \"scene.raw\" }",
+        10.0,
+        [0.02, 0.05],
+    );
+    let o = detect(&[&plain]);
+    assert!(o.status.success(), "{}", text(&o));
+    let all = window_events(&text(&o));
+    let text_of_rig = std::fs::read_to_string(&plain).expect("the rig");
+    std::fs::write(
+        &plain,
+        text_of_rig.replace(
+            "line_detection = { window_ms = 10 }",
+            "line_detection = { window_ms = 10, run_middles = true }",
+        ),
+    )
+    .expect("rewrite the rig");
+    let o = detect(&[&plain]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(
+        !t.contains("note:"),
+        "detect applies the selection now: {t}"
+    );
+    let middles = window_events(&t);
+    assert_eq!((all.len(), middles.len()), (3, 3), "{t}");
+    // the solve's reader, on the same windows of the recording
+    let mut stream = rigcal::sources::open_event_file(&raw).expect("the raw opens");
+    let mut first = rigcal::sources::EventChunk::default();
+    assert!(stream.read_chunk(&mut first).expect("reads"), "events");
+    let t0 = first.t_ns[0];
+    stream.seek(t0).expect("seeks back");
+    let spans: Vec<(i64, i64)> = (0..3)
+        .map(|k| {
+            let a = t0 + 20_000_000 + k * 10_000_000;
+            (a, a + 10_000_000)
+        })
+        .collect();
+    let by_runs =
+        read_event_spans_by_runs(stream.as_mut(), &spans, [1280, 720], RunSelection::Middles)
+            .expect("the solve's reader reads them");
+    let solve: Vec<usize> = by_runs.iter().map(|c| c.len()).collect();
+    assert_eq!(
+        middles, solve,
+        "detect's windows against the solve's (all: {all:?})"
+    );
+    assert!(
+        middles.iter().zip(&all).all(|(m, a)| m < a),
+        "run middles keep fewer events: {middles:?} of {all:?}"
+    );
+}

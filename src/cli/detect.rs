@@ -54,19 +54,6 @@ pub fn run(args: &DetectArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    // `rigcal solve` selects events of the pixels' runs; detect's consecutive windows do not yet
-    for c in loaded
-        .rig
-        .event_camera
-        .iter()
-        .filter(|c| c.line_detection.run_selection().is_some())
-    {
-        err(&format!(
-            "note: `{}`: line_detection.run_middles and drop_late_runs are applied by `rigcal solve` only; \
-             `rigcal detect` keeps every event\n",
-            c.name.as_str()
-        ));
-    }
     let req = DetectRequest {
         sensor: args.sensor.clone(),
         capture: args.capture.clone(),

@@ -11,6 +11,12 @@
 //!
 //! Windows are `window_ms` long and aligned to the capture's start; capture spans are seconds
 //! from the recording's first event. Without a capture the whole recording is used.
+//!
+//! With `line_detection.run_middles` or `drop_late_runs` the lines come from the events that
+//! selection keeps, chosen as `rigcal solve` chooses them: the first pass then reads from the
+//! recording's first event (each pixel's last polarity), and buffers the events within
+//! [`RUN_LOOKAHEAD_NS`] around the windows to complete their runs. The overlays show every
+//! event of the window.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -19,6 +25,9 @@ use rayon::prelude::*;
 
 use crate::config::{EventCamera, EventLineDetection, LoadedRig, SourceKind, nearest};
 use crate::events::detect_output::window_json;
+use crate::events::hysteresis::{
+    PolarityHistory, RUN_GAP_NS, RUN_LOOKAHEAD_NS, RunSelection, late_run_ends, run_middles,
+};
 use crate::events::overlay::render_overlay;
 use crate::events::params::DenoiseParams;
 use crate::events::raster::Raster;
@@ -345,6 +354,39 @@ fn stream_span(
     Ok(())
 }
 
+/// The events of `buf[range]` that the run selection keeps (as `rigcal solve` does:
+/// `crate::pipeline::inputs::read_event_spans_by_runs`), of those in `[a, b)`; `run_after`
+/// flags each buffered event whose run followed the other polarity.
+fn selected_events(
+    buf: &EventChunk,
+    run_after: &[bool],
+    range: std::ops::Range<usize>,
+    (a, b): (i64, i64),
+    [width, height]: [u32; 2],
+    selection: RunSelection,
+) -> EventChunk {
+    let mut around = EventChunk::default();
+    for i in range.clone() {
+        around.push(buf.x[i], buf.y[i], buf.t_ns[i], buf.polarity[i]);
+    }
+    let flags = &run_after[range];
+    let keep: Vec<bool> = match selection {
+        RunSelection::Middles => run_middles(&around, flags, width, height, RUN_GAP_NS),
+        RunSelection::WithoutLateEnds => late_run_ends(&around, flags, width, height)
+            .into_iter()
+            .map(|late| !late)
+            .collect(),
+    };
+    let mut kept = EventChunk::default();
+    for (i, &k) in keep.iter().enumerate() {
+        let t = around.t_ns[i];
+        if k && t >= a && t < b {
+            kept.push(around.x[i], around.y[i], t, around.polarity[i]);
+        }
+    }
+    kept
+}
+
 /// Removes the first `n` events of `c`.
 fn drain_front(c: &mut EventChunk, n: usize) {
     c.x.drain(..n);
@@ -404,15 +446,31 @@ pub fn run_detect(
         (a, end.map_or(b, |e| b.min(e)))
     };
 
+    // The run selection (`run_middles` / `drop_late_runs`) as `rigcal solve` applies it: every
+    // pixel's last polarity is followed from the recording's first event, and each window's
+    // runs are completed from the events around it (`before` ahead of it for run middles,
+    // `after` behind it), which are buffered with it.
+    let selection = cam.line_detection.run_selection();
+    let (before, after) = match selection {
+        Some(RunSelection::Middles) => (RUN_LOOKAHEAD_NS, RUN_LOOKAHEAD_NS),
+        Some(RunSelection::WithoutLateEnds) => (0, RUN_LOOKAHEAD_NS),
+        None => (0, 0),
+    };
+    let mut history = selection.map(|_| PolarityHistory::new(width, height));
+    let buffer_from = start.saturating_sub(before);
+
     // Pass 1: detect, a batch of windows at a time.
     let batch = (2 * rayon::current_num_threads()).max(2);
     let mut buf = EventChunk::default();
+    // per buffered event, with a run selection: whether its run followed the other polarity
+    let mut buf_after: Vec<bool> = Vec::new();
     let mut windows: Vec<WindowLines> = Vec::new();
     // Support counts per window, keyed by the start segment (tracking renumbers lines).
     let mut counts: Vec<Vec<(SegmentKey, usize)>> = Vec::new();
     let mut events = 0usize;
     let mut last_ns: Option<i64> = None;
     let flush = |buf: &mut EventChunk,
+                 buf_after: &mut Vec<bool>,
                  upto: usize,
                  windows: &mut Vec<WindowLines>,
                  counts: &mut Vec<Vec<(SegmentKey, usize)>>|
@@ -422,22 +480,38 @@ pub fn run_detect(
         if upto <= first {
             return Ok(());
         }
-        let wins: Vec<Window> = (first..upto)
-            .map(|k| {
-                let (a, b) = window_span(k);
-                let lo = buf.t_ns.partition_point(|&t| t < a);
-                let hi = buf.t_ns.partition_point(|&t| t < b);
-                Window {
-                    range: lo..hi,
-                    t_start_ns: a,
-                    t_end_ns: b,
-                }
-            })
-            .collect();
-        let done: Vec<WindowLines> = wins
+        let spans: Vec<(i64, i64)> = (first..upto).map(window_span).collect();
+        let (events, flags): (&EventChunk, &[bool]) = (buf, buf_after);
+        let at = |t: i64| events.t_ns.partition_point(|&s| s < t);
+        let done: Vec<WindowLines> = spans
             .par_iter()
             .enumerate()
-            .map(|(i, w)| detect_lines(buf, w, first + i, &params))
+            .map(|(i, &(a, b))| match selection {
+                None => {
+                    let w = Window {
+                        range: at(a)..at(b),
+                        t_start_ns: a,
+                        t_end_ns: b,
+                    };
+                    detect_lines(events, &w, first + i, &params)
+                }
+                Some(selection) => {
+                    let kept = selected_events(
+                        events,
+                        flags,
+                        at(a.saturating_sub(before))..at(b.saturating_add(after)),
+                        (a, b),
+                        [width, height],
+                        selection,
+                    );
+                    let w = Window {
+                        range: 0..kept.len(),
+                        t_start_ns: a,
+                        t_end_ns: b,
+                    };
+                    detect_lines(&kept, &w, first + i, &params)
+                }
+            })
             .collect::<Result<_, _>>()
             .map_err(lines_err)?;
         for mut w in done {
@@ -452,26 +526,52 @@ pub fn run_detect(
             }
             windows.push(w);
         }
-        let used = wins.last().map_or(0, |w| w.range.end);
+        // the events the next windows need: from the next window's start (less `before`)
+        let used = at(window_span(upto).0.saturating_sub(before));
         drain_front(buf, used);
+        buf_after.drain(..used.min(buf_after.len()));
         Ok(())
     };
-    stream_span(stream.as_mut(), start, end, |chunk, r| {
+    // with a run selection the stream is read from its first event (the pixels' history) and
+    // `after` past the end (the last windows' runs)
+    let (read_from, read_to) = match selection {
+        Some(_) => (t0, end.map(|e| e.saturating_add(after))),
+        None => (start, end),
+    };
+    stream_span(stream.as_mut(), read_from, read_to, |chunk, r| {
         if windows.len() >= max_windows {
             return Ok(false);
         }
-        if let Some(&t) = chunk.t_ns[r.clone()].last() {
-            last_ns = Some(t);
+        for i in r {
+            let t = chunk.t_ns[i];
+            let run_after = history
+                .as_mut()
+                .is_some_and(|h| h.observe(chunk.x[i], chunk.y[i], chunk.polarity[i]));
+            if t < buffer_from {
+                continue;
+            }
+            if t >= start && end.is_none_or(|e| t < e) {
+                events += 1;
+                last_ns = Some(t);
+            }
+            buf.push(chunk.x[i], chunk.y[i], t, chunk.polarity[i]);
+            if history.is_some() {
+                buf_after.push(run_after);
+            }
         }
-        events += r.len();
-        buf.x.extend_from_slice(&chunk.x[r.clone()]);
-        buf.y.extend_from_slice(&chunk.y[r.clone()]);
-        buf.t_ns.extend_from_slice(&chunk.t_ns[r.clone()]);
-        buf.polarity.extend_from_slice(&chunk.polarity[r]);
-        // Windows before the last buffered event's window are complete.
-        let complete = buf.t_ns.last().map_or(0, |&t| window_of(t));
+        // Windows that end, with their margin, before the last buffered event are complete.
+        let complete = buf
+            .t_ns
+            .last()
+            .map_or(0, |&t| window_of(t.saturating_sub(after).max(start)));
         if complete >= windows.len() + batch {
-            flush(&mut buf, complete, &mut windows, &mut counts)?;
+            flush(
+                &mut buf,
+                &mut buf_after,
+                complete,
+                &mut windows,
+                &mut counts,
+            )?;
         }
         Ok(true)
     })?;
@@ -486,9 +586,15 @@ pub fn run_detect(
     }
     let n_windows = match end {
         Some(e) => window_of(e - 1) + 1,
-        None => buf.t_ns.last().map_or(windows.len(), |&t| window_of(t) + 1),
+        None => last_ns.map_or(windows.len(), |t| window_of(t) + 1),
     };
-    flush(&mut buf, n_windows, &mut windows, &mut counts)?;
+    flush(
+        &mut buf,
+        &mut buf_after,
+        n_windows,
+        &mut windows,
+        &mut counts,
+    )?;
     let events = windows.iter().map(|w| w.events_in).sum();
     let detect_seconds = started.elapsed().as_secs_f64();
     track_lines(&mut windows, &TrackingParams::default());
