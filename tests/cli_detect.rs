@@ -231,9 +231,10 @@ fn window_events(t: &str) -> Vec<usize> {
         .collect()
 }
 
-#[test]
-fn run_middles_select_the_events_as_the_solve_reads_them() {
-    use rigcal::events::hysteresis::RunSelection;
+/// `rigcal detect` with `line_detection.<key> = true` against the solve's reader with
+/// `selection`: the same events per window. 2 ms windows over [0.02, 0.05] s, 15 of them, so
+/// that detect's batches (2 × threads windows) are flushed and drained mid-stream too.
+fn selection_matches_the_solves(key: &str, selection: rigcal::events::hysteresis::RunSelection) {
     use rigcal::pipeline::inputs::read_event_spans_by_runs;
     let dir = tempfile::tempdir().expect("tempdir");
     let raw = synthetic_raw(dir.path());
@@ -243,7 +244,7 @@ fn run_middles_select_the_events_as_the_solve_reads_them() {
         dir.path(),
         [1280, 720],
         "{ raw = \"scene.raw\" }",
-        10.0,
+        2.0,
         [0.02, 0.05],
     );
     let o = detect(&[&plain]);
@@ -253,8 +254,8 @@ fn run_middles_select_the_events_as_the_solve_reads_them() {
     std::fs::write(
         &plain,
         text_of_rig.replace(
-            "line_detection = { window_ms = 10 }",
-            "line_detection = { window_ms = 10, run_middles = true }",
+            "line_detection = { window_ms = 2 }",
+            &format!("line_detection = {{ window_ms = 2, {key} = true }}"),
         ),
     )
     .expect("rewrite the rig");
@@ -265,30 +266,45 @@ fn run_middles_select_the_events_as_the_solve_reads_them() {
         !t.contains("note:"),
         "detect applies the selection now: {t}"
     );
-    let middles = window_events(&t);
-    assert_eq!((all.len(), middles.len()), (3, 3), "{t}");
+    let selected = window_events(&t);
+    assert_eq!((all.len(), selected.len()), (15, 15), "{t}");
     // the solve's reader, on the same windows of the recording
     let mut stream = rigcal::sources::open_event_file(&raw).expect("the raw opens");
     let mut first = rigcal::sources::EventChunk::default();
     assert!(stream.read_chunk(&mut first).expect("reads"), "events");
     let t0 = first.t_ns[0];
     stream.seek(t0).expect("seeks back");
-    let spans: Vec<(i64, i64)> = (0..3)
+    let spans: Vec<(i64, i64)> = (0..15)
         .map(|k| {
-            let a = t0 + 20_000_000 + k * 10_000_000;
-            (a, a + 10_000_000)
+            let a = t0 + 20_000_000 + k * 2_000_000;
+            (a, a + 2_000_000)
         })
         .collect();
-    let by_runs =
-        read_event_spans_by_runs(stream.as_mut(), &spans, [1280, 720], RunSelection::Middles)
-            .expect("the solve's reader reads them");
+    let by_runs = read_event_spans_by_runs(stream.as_mut(), &spans, [1280, 720], selection)
+        .expect("the solve's reader reads them");
     let solve: Vec<usize> = by_runs.iter().map(|c| c.len()).collect();
     assert_eq!(
-        middles, solve,
-        "detect's windows against the solve's (all: {all:?})"
+        selected, solve,
+        "{key}: detect's windows against the solve's (all: {all:?})"
     );
     assert!(
-        middles.iter().zip(&all).all(|(m, a)| m < a),
-        "run middles keep fewer events: {middles:?} of {all:?}"
+        selected.iter().sum::<usize>() < all.iter().sum::<usize>(),
+        "{key} keeps fewer events: {selected:?} of {all:?}"
+    );
+}
+
+#[test]
+fn run_middles_select_the_events_as_the_solve_reads_them() {
+    selection_matches_the_solves(
+        "run_middles",
+        rigcal::events::hysteresis::RunSelection::Middles,
+    );
+}
+
+#[test]
+fn drop_late_runs_select_the_events_as_the_solve_reads_them() {
+    selection_matches_the_solves(
+        "drop_late_runs",
+        rigcal::events::hysteresis::RunSelection::WithoutLateEnds,
     );
 }

@@ -7,7 +7,7 @@
 //! - sliding slightly off the rows, a few horizontal lines are detected and the target is
 //!   matched, but the board never turns: the focal lengths trade with its distance. The solve
 //!   writes its answer with a large σ and a warning naming fx and fy and the cause, and the
-//!   answer is within its σ of the truth rather than confidently wrong.
+//!   answer is within 3σ of the truth rather than confidently wrong.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

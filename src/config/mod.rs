@@ -54,8 +54,8 @@ pub use parse::{MAX_DIAGNOSTICS, TOP_LEVEL_KEYS};
 pub use rig::{RIG_FILE_VERSION, RigFile, SensorKind, SensorRef};
 pub use schema::{rig_schema, rig_schema_json};
 pub use simulation::{
-    DEFAULT_FRAME_RATE_HZ, FRAME_BINNING, MotionKind, MotionSegment, Scene, SensorPreset,
-    SimulatedSensor, Simulation, TrueIntrinsics,
+    DEFAULT_FRAME_RATE_HZ, FRAME_BINNING, MotionKind, MotionSegment, SLIDE_AXIS_MIN_NORM, Scene,
+    SensorPreset, SimulatedSensor, Simulation, TrueIntrinsics,
 };
 pub use solve::{LossKind, RobustLoss, SolveOptions};
 pub use source::{DataSource, SourceKind, SourceKindName};

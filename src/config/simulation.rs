@@ -78,6 +78,9 @@ impl Scene {
     }
 }
 
+/// The shortest `axis` a slide may have: the simulator normalises it.
+pub const SLIDE_AXIS_MIN_NORM: f64 = 1e-12;
+
 /// How the rig moves during a time segment.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]

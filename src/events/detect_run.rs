@@ -542,21 +542,32 @@ pub fn run_detect(
         if windows.len() >= max_windows {
             return Ok(false);
         }
-        for i in r {
-            let t = chunk.t_ns[i];
-            let run_after = history
-                .as_mut()
-                .is_some_and(|h| h.observe(chunk.x[i], chunk.y[i], chunk.polarity[i]));
-            if t < buffer_from {
-                continue;
+        match history.as_mut() {
+            // no selection: the stream is read over [start, end) only, copied in bulk
+            None => {
+                if let Some(&t) = chunk.t_ns[r.clone()].last() {
+                    last_ns = Some(t);
+                }
+                events += r.len();
+                buf.x.extend_from_slice(&chunk.x[r.clone()]);
+                buf.y.extend_from_slice(&chunk.y[r.clone()]);
+                buf.t_ns.extend_from_slice(&chunk.t_ns[r.clone()]);
+                buf.polarity.extend_from_slice(&chunk.polarity[r]);
             }
-            if t >= start && end.is_none_or(|e| t < e) {
-                events += 1;
-                last_ns = Some(t);
-            }
-            buf.push(chunk.x[i], chunk.y[i], t, chunk.polarity[i]);
-            if history.is_some() {
-                buf_after.push(run_after);
+            Some(history) => {
+                for i in r {
+                    let t = chunk.t_ns[i];
+                    let run_after = history.observe(chunk.x[i], chunk.y[i], chunk.polarity[i]);
+                    if t < buffer_from {
+                        continue;
+                    }
+                    if t >= start && end.is_none_or(|e| t < e) {
+                        events += 1;
+                        last_ns = Some(t);
+                    }
+                    buf.push(chunk.x[i], chunk.y[i], t, chunk.polarity[i]);
+                    buf_after.push(run_after);
+                }
             }
         }
         // Windows that end, with their margin, before the last buffered event are complete.

@@ -200,6 +200,18 @@ pub enum MatchError {
         /// Size of the largest.
         largest: usize,
     },
+    /// Every usable detection runs one way in the image: no pose can be told from lines of one
+    /// direction (and the search, which samples line triples, would only spin).
+    #[error(
+        "the {usable} usable lines all run within {spread_deg:.1}° of one image direction; a \
+         target pose needs lines in two directions"
+    )]
+    OneImageDirection {
+        /// Usable detections.
+        usable: usize,
+        /// Largest angle of a detection from the first one's direction, degrees.
+        spread_deg: f64,
+    },
     /// The intrinsics guess cannot be inverted.
     #[error("the intrinsics guess K is not invertible")]
     SingularIntrinsics,
@@ -777,6 +789,15 @@ fn match_from_scratch(view: &View, opts: &MatchOptions) -> Result<Candidate, Mat
             largest,
         });
     }
+    let first = view.obs[0].dir;
+    let spread_deg = view
+        .obs
+        .iter()
+        .map(|o| o.dir.perp(&first).abs().min(1.0).asin().to_degrees())
+        .fold(0.0, f64::max);
+    if spread_deg <= opts.direction_tolerance_deg {
+        return Err(MatchError::OneImageDirection { usable, spread_deg });
+    }
     let mut rng = SplitMix64(opts.seed);
     let tol_sin = opts.direction_tolerance_deg.to_radians().sin();
     let n = usable;
@@ -1327,6 +1348,50 @@ mod tests {
         assert!(
             text.contains("found 3") && text.contains("need 5"),
             "{text}"
+        );
+    }
+
+    #[test]
+    fn lines_of_one_image_direction_are_refused_before_the_search() {
+        let model = box_model();
+        // six near-vertical stripes, drawn either way round, within 1.2° of each other
+        let obs: Vec<ObservedLine> = (0..6)
+            .map(|i| {
+                let (x, tilt) = (
+                    100.0 + 150.0 * i as f64,
+                    [0.0, 3.0, -2.0, 6.0, -6.0, 1.0][i],
+                );
+                let (a, b) = (Vector2::new(x, 100.0), Vector2::new(x + tilt, 400.0));
+                ObservedLine {
+                    id: i,
+                    a: if i % 2 == 0 { a } else { b },
+                    b: if i % 2 == 0 { b } else { a },
+                    support: 10,
+                    track: None,
+                }
+            })
+            .collect();
+        let err = match_view(&obs, &model, &true_k(), None, &MatchOptions::default())
+            .expect_err("one direction cannot fix a pose");
+        let MatchError::OneImageDirection { usable, spread_deg } = err else {
+            panic!("{err:?}");
+        };
+        assert_eq!(usable, 6);
+        // the widest is 6 px over 300 px from the first (0°): 1.15°
+        assert!((spread_deg - 1.146).abs() < 0.01, "{spread_deg}");
+        // a crossing line lets the search run (and fail on its own terms)
+        let mut crossing = obs.clone();
+        crossing.push(ObservedLine {
+            id: 6,
+            a: Vector2::new(100.0, 500.0),
+            b: Vector2::new(700.0, 520.0),
+            support: 10,
+            track: None,
+        });
+        let r = match_view(&crossing, &model, &true_k(), None, &MatchOptions::default());
+        assert!(
+            !matches!(r, Err(MatchError::OneImageDirection { .. })),
+            "{r:?}"
         );
     }
 

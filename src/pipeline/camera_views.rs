@@ -328,8 +328,8 @@ pub fn camera_views(
 /// so that a few short stray detections (noise, a corner of the room) do not hide it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DominantDirection {
-    /// The direction, degrees in `[0, 180)` from the image's +u axis towards +v (the
-    /// length-weighted mean of the lines within the band).
+    /// The direction, degrees in `[0, 180)` from the image's +u axis towards +v: the middle
+    /// of the range of the lines within the band (every one of them is within `max_deg`).
     pub angle_deg: f64,
     /// The share of all detected line length within `±max_deg` of it, in `[0, 1]`.
     pub share: f64,
@@ -377,12 +377,10 @@ pub fn dominant_direction(views: &[CameraView], max_deg: f64) -> Option<Dominant
         }
         inside -= dirs[i].1;
     }
-    let (sum_w, sum_wa) = (best_i..best_j).fold((0.0, 0.0), |(w, wa), k| {
-        let l = dirs[k % n].1;
-        (w + l, wa + l * at(k))
-    });
     Some(DominantDirection {
-        angle_deg: (sum_wa / sum_w).rem_euclid(PI).to_degrees(),
+        angle_deg: (0.5 * (at(best_i) + at(best_j - 1)))
+            .rem_euclid(PI)
+            .to_degrees(),
         share: best / total,
         lines: best_j - best_i,
         of: n,
@@ -428,7 +426,8 @@ mod tests {
         let d = dominant_direction(&[a.clone(), b.clone()], 3.0).expect("three lines");
         assert_eq!((d.lines, d.of), (3, 3));
         assert!((d.share - 1.0).abs() < 1e-12, "{d:?}");
-        assert!((d.angle_deg - 30.0).abs() < 0.1, "{d:?}");
+        // the lines run at 29.79°, 29.98° and 30.11°
+        assert!((d.angle_deg - 29.95).abs() < 0.01, "{d:?}");
         // a short crossing line lowers the share by its length only
         let c = view(&[([0.0, 0.0], [0.0, 20.0])]);
         let d = dominant_direction(&[a.clone(), b.clone(), c], 3.0).expect("four lines");
@@ -455,6 +454,7 @@ mod tests {
         ]);
         let d = dominant_direction(&[v], 3.0).expect("three lines");
         assert_eq!(d.lines, 3, "{d:?}");
-        assert!(d.angle_deg < 1.0 || d.angle_deg > 179.0, "{d:?}");
+        // the lines run at 179°, 179° and 181° (1°): their middle is 180° = 0°
+        assert!(d.angle_deg < 1e-6 || d.angle_deg > 180.0 - 1e-6, "{d:?}");
     }
 }

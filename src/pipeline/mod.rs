@@ -1013,10 +1013,16 @@ fn camera_stage(
         rematched
     ));
     if matched.len() < 3 {
-        // the first three distinct reasons (views often fail for the same one)
+        // the first three distinct reasons (views often fail for the same one, with other
+        // figures: reasons that differ only in their numbers count as one)
+        let kind = |f: &str| -> String {
+            f.chars()
+                .filter(|c| !c.is_ascii_digit() && *c != '.')
+                .collect()
+        };
         let mut why: Vec<String> = Vec::new();
         for f in views.iter().filter_map(|v| v.failure.as_ref()) {
-            if why.len() < 3 && !why.contains(f) {
+            if why.len() < 3 && !why.iter().any(|w| kind(w) == kind(f)) {
                 why.push(f.clone());
             }
         }
@@ -1025,15 +1031,19 @@ fn camera_stage(
             .map_or(String::new(), |d| {
                 format!(
                     "; {:.0} % of the detected line length ({} of {} lines) runs within \
-                     ±{ONE_DIRECTION_DEG}° of one image direction ({:.0}° from the image's x \
+                     ±{ONE_DIRECTION_DEG}° of one image direction ({}° from the image's x \
                      axis): lines of one direction leave fx, fy, cx, cy and the distortion \
-                     unobservable, the target must show edges in two directions or more (an \
-                     event camera sees no edge that runs along its motion: move it across \
-                     both)",
+                     unobservable, the target must show edges in two directions or more{}",
                     100.0 * d.share,
                     d.lines,
                     d.of,
-                    d.angle_deg
+                    (d.angle_deg.round() as i64).rem_euclid(180),
+                    if cam.kind == crate::config::SensorKind::EventCamera {
+                        " (an event camera sees no edge that runs along its motion: move it \
+                         across both)"
+                    } else {
+                        ""
+                    }
                 )
             });
         return Err(format!(

@@ -158,7 +158,7 @@ fn weak_intrinsics_warnings(
         if !weak_abs.is_empty() {
             let cause = weak.cause();
             out.push(format!(
-                "camera `{}`: {turn}{cause}its lines leave the intrinsics weakly observed ({}; more \
+                "camera `{}`: {cause}its lines leave the intrinsics weakly observed ({}; more \
                  than {WEAK_INTRINSICS_PX} px of image displacement): show it lines in more \
                  directions, across the image",
                 c.name,
@@ -219,19 +219,22 @@ fn focal_distance_cause(
     if !(common_scale || barely_tilts) {
         return String::new();
     }
-    let tilt = if barely_tilts {
+    if barely_tilts {
         format!(
-            " (its plane's normal turns by at most {turn:.1}° over its {} views)",
+            "the focal length trades with the planar target's distance, the sign of views \
+             that barely tilt the target (its plane's normal turns by at most {turn:.1}° over \
+             its {} views): tilt the target or the camera by {MIN_TILT_SPREAD_DEG}° or more \
+             between views; ",
             normals.len()
         )
     } else {
-        String::new()
-    };
-    format!(
-        "the focal length trades with the planar target's distance, the sign of views that \
-         barely tilt the target{tilt}: tilt the target or the camera by \
-         {MIN_TILT_SPREAD_DEG}° or more between views; "
-    )
+        format!(
+            "the focal length trades with the planar target's distance (fx and fy are weak \
+             together, although the plane's normal turns by {turn:.1}° over its {} views): \
+             show the target tilted more, and nearer the image's corners; ",
+            normals.len()
+        )
+    }
 }
 
 /// A weak direction whose `fx` and `fy` weights have one sign and are both at least this is
@@ -255,13 +258,16 @@ fn endpoint_scatter(lines: &[[Vector3<f64>; 2]]) -> nalgebra::SymmetricEigen<f64
     scatter.symmetric_eigen()
 }
 
-/// Whether the model lines' endpoints lie in one plane (to 1e-9 of their extent).
+/// Whether the model lines' endpoints lie in one plane (to 1e-6 of their extent); `false`
+/// for fewer than two lines.
 fn lines_coplanar(lines: &[[Vector3<f64>; 2]]) -> bool {
     if lines.len() < 2 {
-        return true;
+        return false;
     }
+    // eigenvalues are squared lengths: 1e-12 of the largest is a thickness of 1e-6 of the
+    // extent, far above the rounding of a board in a tilted plane (~1e-8)
     let eig = endpoint_scatter(lines).eigenvalues;
-    eig.min() <= 1e-18 * eig.max().max(f64::MIN_POSITIVE)
+    eig.max() > 0.0 && eig.min() <= 1e-12 * eig.max()
 }
 
 /// The unit normal of a planar target's model lines (target frame; either sign).

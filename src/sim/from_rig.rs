@@ -714,7 +714,7 @@ pub fn rig_trajectory(
                 let unit = given
                     .map(Vector3::from)
                     .filter(|v| v.iter().all(|c| c.is_finite()))
-                    .and_then(|v| v.try_normalize(1e-12))
+                    .and_then(|v| v.try_normalize(crate::config::SLIDE_AXIS_MIN_NORM))
                     .ok_or(FromRigError::SlideAxis {
                         span_s: [a, b],
                         axis: given,

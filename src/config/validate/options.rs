@@ -163,11 +163,17 @@ fn check_motion(c: &mut Checker<'_>, segments: &[MotionSegment], what: &str, dur
                 )
                 .also(m.kind.span(), "the segment's kind");
             }
-            Some(axis) if axis.iter().any(|v| !v.is_finite()) || axis.iter().all(|&v| v == 0.0) => {
+            // the simulator normalises the axis with the same bound
+            Some(axis)
+                if nalgebra::Vector3::from(**axis)
+                    .try_normalize(crate::config::simulation::SLIDE_AXIS_MIN_NORM)
+                    .is_none_or(|u| u.iter().any(|v| !v.is_finite())) =>
+            {
                 c.at(
                     axis,
                     format!(
-                        "{what} axis must be a finite, non-zero direction, found {}",
+                        "{what} axis must be a finite direction of length > {:e}, found {}",
+                        crate::config::simulation::SLIDE_AXIS_MIN_NORM,
                         fmt_arr(&**axis)
                     ),
                 );
