@@ -25,9 +25,7 @@ use rayon::prelude::*;
 
 use crate::config::{EventCamera, EventLineDetection, LoadedRig, SourceKind, nearest};
 use crate::events::detect_output::window_json;
-use crate::events::hysteresis::{
-    PolarityHistory, RUN_GAP_NS, RUN_LOOKAHEAD_NS, RunSelection, late_run_ends, run_middles,
-};
+use crate::events::hysteresis::{PolarityHistory, RUN_LOOKAHEAD_NS, RunSelection};
 use crate::events::overlay::render_overlay;
 use crate::events::params::DenoiseParams;
 use crate::events::raster::Raster;
@@ -370,13 +368,7 @@ fn selected_events(
         around.push(buf.x[i], buf.y[i], buf.t_ns[i], buf.polarity[i]);
     }
     let flags = &run_after[range];
-    let keep: Vec<bool> = match selection {
-        RunSelection::Middles => run_middles(&around, flags, width, height, RUN_GAP_NS),
-        RunSelection::WithoutLateEnds => late_run_ends(&around, flags, width, height)
-            .into_iter()
-            .map(|late| !late)
-            .collect(),
-    };
+    let keep = selection.keep(&around, flags, width, height);
     let mut kept = EventChunk::default();
     for (i, &k) in keep.iter().enumerate() {
         let t = around.t_ns[i];

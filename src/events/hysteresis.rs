@@ -44,6 +44,27 @@ pub enum RunSelection {
     Middles,
 }
 
+impl RunSelection {
+    /// Which of `events` this selection keeps; `after_opposite` flags each event whose run
+    /// followed the other polarity ([`PolarityHistory::observe`]). The runs are split at
+    /// gaps of [`RUN_GAP_NS`].
+    pub fn keep(
+        self,
+        events: &EventChunk,
+        after_opposite: &[bool],
+        width: u32,
+        height: u32,
+    ) -> Vec<bool> {
+        match self {
+            RunSelection::Middles => run_middles(events, after_opposite, width, height, RUN_GAP_NS),
+            RunSelection::WithoutLateEnds => late_run_ends(events, after_opposite, width, height)
+                .into_iter()
+                .map(|late| !late)
+                .collect(),
+        }
+    }
+}
+
 /// How far before and after a window its events are read to find where their runs start and
 /// end, ns (twice [`RUN_GAP_NS`]: a crossing's events span a few blur time scales, up to
 /// ≈ 18 ms for a slow edge on the simulator, whose blur time scale is capped at 2 ms).

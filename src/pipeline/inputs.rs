@@ -236,9 +236,7 @@ pub fn read_event_spans_by_runs(
     resolution: [u32; 2],
     selection: RunSelection,
 ) -> Result<Vec<EventChunk>, SourceError> {
-    use crate::events::hysteresis::{
-        PolarityHistory, RUN_GAP_NS, RUN_LOOKAHEAD_NS, late_run_ends, run_middles,
-    };
+    use crate::events::hysteresis::{PolarityHistory, RUN_LOOKAHEAD_NS};
     let mut order: Vec<usize> = (0..spans.len()).collect();
     order.sort_by_key(|&i| spans[i]);
     let end = spans.iter().map(|s| s.1).max().unwrap_or(i64::MIN);
@@ -317,13 +315,7 @@ pub fn read_event_spans_by_runs(
         .zip(spans.par_iter())
         .map(|((events, after), &(t0, t1))| {
             let [w, h] = resolution;
-            let keep = match selection {
-                RunSelection::Middles => run_middles(&events, &after, w, h, RUN_GAP_NS),
-                RunSelection::WithoutLateEnds => late_run_ends(&events, &after, w, h)
-                    .into_iter()
-                    .map(|late| !late)
-                    .collect(),
-            };
+            let keep = selection.keep(&events, &after, w, h);
             let mut span = EventChunk::default();
             for (i, &keep) in keep.iter().enumerate() {
                 let t = events.t_ns[i];
