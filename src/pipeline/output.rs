@@ -112,17 +112,40 @@ fn input_files(
 /// weakly observed in image units (e.g. only near-parallel lines: "fy and cy are weakly
 /// observed"), from the marginal covariance of its intrinsics and its kept lines. The solver's
 /// own observability check normalises by the diagonal and misses this kind of weakness.
+///
+/// With `robust` (the cluster-robust σ the calib file reports), the block is rescaled to
+/// those σ, its correlations kept (`D C D`, `D = diag(σ_robust / σ)`), so that the σ a
+/// warning quotes are the calib file's.
 fn weak_intrinsics_warnings(
     graph: &RigGraph,
     solution: &GraphSolution,
     cov: &crate::solve::Covariance,
+    robust: Option<&super::cluster_covariance::Sigmas>,
 ) -> Vec<String> {
     use crate::init::weak_intrinsics::{PINHOLE_NAMES, WeakIntrinsicsOptions, weak_intrinsics};
     let mut out = Vec::new();
     for (ci, c) in graph.cameras.iter().enumerate() {
-        let Some(block) = cov.block(&Key::intrinsics(&c.name)) else {
+        let key = Key::intrinsics(&c.name);
+        let Some(block) = cov.block(&key) else {
             continue;
         };
+        let block = match robust.and_then(|r| r.get(&key)) {
+            Some(r) if r.len() == block.nrows() && block.is_square() => {
+                let d: Vec<f64> = (0..r.len())
+                    .map(|i| {
+                        let s = block[(i, i)].max(0.0).sqrt();
+                        if s > 0.0 && r[i].is_finite() {
+                            r[i] / s
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect();
+                nalgebra::DMatrix::from_fn(r.len(), r.len(), |i, j| d[i] * block[(i, j)] * d[j])
+            }
+            _ => block.clone(),
+        };
+        let block = &block;
         let kept: Vec<&super::rig_graph::LineObs> = graph
             .lines
             .iter()
@@ -334,7 +357,7 @@ fn parameter_sigmas(
         Ok(cov) => match super::cluster_covariance::cluster_robust_sigma(problem, &clusters, &keys)
         {
             Ok(s) => {
-                warnings.extend(weak_intrinsics_warnings(graph, solution, &cov));
+                warnings.extend(weak_intrinsics_warnings(graph, solution, &cov, Some(&s)));
                 Some(s)
             }
             Err(e) => {
@@ -810,7 +833,7 @@ mod tests {
     #[test]
     fn near_parallel_lines_warn_that_the_intrinsics_are_weak() {
         let (graph, solution, cov) = solved(&stripes());
-        let w = weak_intrinsics_warnings(&graph, &solution, &cov);
+        let w = weak_intrinsics_warnings(&graph, &solution, &cov, None);
         assert_eq!(w.len(), 1, "{w:?}");
         assert!(
             w[0].starts_with("camera `cam`: all observed lines are near-parallel"),
@@ -820,16 +843,40 @@ mod tests {
     }
 
     #[test]
+    fn a_weak_intrinsics_warning_quotes_the_robust_sigma() {
+        let (graph, solution, cov) = solved(&stripes());
+        let sigma_fy = |w: &[String]| -> f64 {
+            let at = w[0].find("σ fy = ").expect("σ fy quoted") + "σ fy = ".len();
+            let rest = &w[0][at..];
+            rest[..rest.find(' ').expect("a unit follows")]
+                .parse()
+                .expect("a number")
+        };
+        let plain = sigma_fy(&weak_intrinsics_warnings(&graph, &solution, &cov, None));
+        let key = Key::intrinsics("cam");
+        let doubled = cov.sigma(&key).expect("the camera's block") * 2.0;
+        let robust: super::super::cluster_covariance::Sigmas =
+            [(key, doubled)].into_iter().collect();
+        let w = weak_intrinsics_warnings(&graph, &solution, &cov, Some(&robust));
+        assert_eq!(w.len(), 1, "{w:?}");
+        let quoted = sigma_fy(&w);
+        assert!(
+            (quoted / plain - 2.0).abs() < 1e-3,
+            "{quoted} px against {plain} px"
+        );
+    }
+
+    #[test]
     fn crossing_lines_give_no_weak_intrinsics_warning() {
         let (graph, solution, cov) = solved(&grid());
-        assert!(weak_intrinsics_warnings(&graph, &solution, &cov).is_empty());
+        assert!(weak_intrinsics_warnings(&graph, &solution, &cov, None).is_empty());
     }
 
     #[test]
     fn a_planar_target_seen_at_one_orientation_warns_of_the_focal_lengths() {
         // the same crossing grid, tilted by 17° but never turned between views
         let (graph, solution, cov) = solved_turning(&grid(), 0.0);
-        let w = weak_intrinsics_warnings(&graph, &solution, &cov);
+        let w = weak_intrinsics_warnings(&graph, &solution, &cov, None);
         assert_eq!(w.len(), 1, "{w:?}");
         assert!(
             w[0].starts_with(
@@ -848,7 +895,7 @@ mod tests {
         lines.push([Vector3::new(-0.3, -0.2, 0.0), Vector3::new(-0.3, -0.2, 0.3)]);
         lines.push([Vector3::new(0.3, 0.2, 0.0), Vector3::new(0.3, 0.2, 0.3)]);
         let (graph, solution, cov) = solved_turning(&lines, 0.0);
-        let w = weak_intrinsics_warnings(&graph, &solution, &cov);
+        let w = weak_intrinsics_warnings(&graph, &solution, &cov, None);
         assert!(w.iter().all(|w| !w.contains("barely tilt")), "{w:?}");
     }
 
