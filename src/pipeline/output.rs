@@ -161,7 +161,7 @@ fn weak_intrinsics_warnings(
             &WeakIntrinsicsOptions::default(),
         );
         let Some(weak) = weak else { continue };
-        let turn = focal_distance_cause(graph, &kept, &weak);
+        let focal_cause = focal_distance_cause(graph, &kept, &weak);
         // a relatively weak direction still known to a pixel or so (cx, cy of the demo:
         // σ 1 px against 0.2 px for the focal lengths) is not worth a warning
         let worst_px = weak
@@ -170,7 +170,7 @@ fn weak_intrinsics_warnings(
             .map(|d| d.sigma_px)
             .fold(0.0, f64::max);
         if let Some(text) = weak.warning().filter(|_| worst_px > WEAK_INTRINSICS_PX) {
-            out.push(format!("camera `{}`: {turn}{text}", c.name));
+            out.push(format!("camera `{}`: {focal_cause}{text}", c.name));
             continue;
         }
         // all four weak alike (the relative test above sees nothing): in absolute terms
