@@ -443,11 +443,7 @@ pub fn run_detect(
     // runs are completed from the events around it (`before` ahead of it for run middles,
     // `after` behind it), which are buffered with it.
     let selection = cam.line_detection.run_selection();
-    let (before, after) = match selection {
-        Some(RunSelection::Middles) => (RUN_LOOKAHEAD_NS, RUN_LOOKAHEAD_NS),
-        Some(RunSelection::WithoutLateEnds) => (0, RUN_LOOKAHEAD_NS),
-        None => (0, 0),
-    };
+    let (before, after) = selection.map_or((0, 0), |s| (s.read_before_ns(), RUN_LOOKAHEAD_NS));
     let mut history = selection.map(|_| PolarityHistory::new(width, height));
     let buffer_from = start.saturating_sub(before);
 

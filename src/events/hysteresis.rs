@@ -45,6 +45,16 @@ pub enum RunSelection {
 }
 
 impl RunSelection {
+    /// How far before a span its events are read to complete the span's runs, ns: run middles
+    /// need where each run started ([`RUN_LOOKAHEAD_NS`]), late run ends only the events after
+    /// them (0). Every selection reads [`RUN_LOOKAHEAD_NS`] after a span.
+    pub fn read_before_ns(self) -> i64 {
+        match self {
+            RunSelection::Middles => RUN_LOOKAHEAD_NS,
+            RunSelection::WithoutLateEnds => 0,
+        }
+    }
+
     /// Which of `events` this selection keeps; `after_opposite` flags each event whose run
     /// followed the other polarity ([`PolarityHistory::observe`]). The runs are split at
     /// gaps of [`RUN_GAP_NS`].

@@ -247,10 +247,7 @@ pub fn read_event_spans_by_runs(
     let (full_tx, full_rx) = std::sync::mpsc::sync_channel::<EventChunk>(2);
     let (empty_tx, empty_rx) = std::sync::mpsc::channel::<EventChunk>();
     // late run ends depend only on the events after them; run middles also on those before
-    let before = match selection {
-        RunSelection::Middles => RUN_LOOKAHEAD_NS,
-        RunSelection::WithoutLateEnds => 0,
-    };
+    let before = selection.read_before_ns();
     let read = std::thread::scope(|scope| {
         let order = &order;
         let history_and_split = scope.spawn(move || {
