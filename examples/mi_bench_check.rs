@@ -102,17 +102,31 @@ fn main() {
         t.elapsed().as_secs_f64(),
         full.map(|e| e.points_used)
     );
+    // MI_SCHEDULE=laser_spots runs the bench's `laser_spots_from_2deg_5cm` case instead
+    // (its own view: every point the camera can see near the start).
+    let laser_spots = std::env::var("MI_SCHEDULE").as_deref() == Ok("laser_spots");
+    let (view, options) = if laser_spots {
+        (
+            objective.restricted_to_view(&start, 0.25),
+            MiRefineOptions::laser_spots(),
+        )
+    } else {
+        (view, options)
+    };
     let t = Instant::now();
     match refine_mi(&view, &start, &options) {
         Ok(r) => {
             println!("refine_mi: {:.3} s", t.elapsed().as_secs_f64());
             for l in &r.levels {
                 println!(
-                    "  level {} px: {} iterations, {} evaluations, MI {:.6} → {:.6}",
-                    l.blur_px, l.iterations, l.evaluations, l.mi_start, l.mi_end
+                    "  level {:?} {} px: {} iterations, {} evaluations, MI {:.6} → {:.6}",
+                    l.kind, l.blur_px, l.iterations, l.evaluations, l.mi_start, l.mi_end
                 );
             }
             for (l, &sigma) in options.blur_px.iter().enumerate() {
+                if laser_spots {
+                    break;
+                }
                 let stride = if l + 1 < options.blur_px.len() {
                     options.coarse_stride
                 } else {

@@ -114,7 +114,8 @@ fn main() {
         }
     }
     // Knobs for experiments (defaults: the library's): MI_BLUR="8,4,2,1,0", MI_STRIDE=4,
-    // MI_RENORM=0|1, MI_SEARCH="starts,deg,m,blur,stride,iterations" (starts 0: no search).
+    // MI_RENORM=0|1, MI_SEARCH="starts,deg,m,blur,stride,iterations" (starts 0: no search),
+    // MI_LOBES=n, MI_LOBE_ITERATIONS=n, MI_CURVATURE=approximate.
     let env_list = |name: &str| -> Option<Vec<f64>> {
         std::env::var(name)
             .ok()
@@ -141,6 +142,15 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(0.25);
+    if let Some(n) = env_list("MI_LOBES").and_then(|v| v.first().copied()) {
+        options.lattice_lobes = n as usize;
+    }
+    if let Some(n) = env_list("MI_LOBE_ITERATIONS").and_then(|v| v.first().copied()) {
+        options.lobe_iterations = n as usize;
+    }
+    if std::env::var("MI_CURVATURE").as_deref() == Ok("approximate") {
+        options.curvature = rigcal::init::mi_refine::Curvature::Approximate;
+    }
     if let Some(r) = env_list("MI_RENORM").and_then(|v| v.first().copied()) {
         options.renormalise_blurred = r != 0.0;
     }
@@ -181,15 +191,25 @@ fn main() {
                     let (e0, e1) = (errors(&truth, &s), errors(&truth, &r.t_cam_lidar));
                     if print {
                         let mi = |t: &SE3| view.evaluate(t, false).map_or(f64::NAN, |e| e.mi);
+                        // The end's offset from the truth in the lidar frame (right
+                        // perturbation): rotation about the lidar's x, y, z in degrees,
+                        // translation in mm.
+                        let xi = truth.inverse().compose(&r.t_cam_lidar).log();
                         println!(
-                            "  start {i:>2}: {:>5.2}° {:>6.1} mm → {:.4}° {:>6.2} mm   MI start {:.4} end {:.4} truth {:.4}",
+                            "  start {i:>2}: {:>5.2}° {:>6.1} mm → {:.4}° {:>6.2} mm   MI start {:.4} end {:.4} truth {:.4}   lidar-frame φ [{:+.3} {:+.3} {:+.3}]° ρ [{:+.1} {:+.1} {:+.1}] mm",
                             e0.0,
                             e0.1,
                             e1.0,
                             e1.1,
                             mi(&s),
                             r.mi,
-                            mi(&truth)
+                            mi(&truth),
+                            xi[3].to_degrees(),
+                            xi[4].to_degrees(),
+                            xi[5].to_degrees(),
+                            xi[0] * 1e3,
+                            xi[1] * 1e3,
+                            xi[2] * 1e3,
                         );
                     }
                     ends.push(r.t_cam_lidar);

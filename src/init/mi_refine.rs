@@ -13,11 +13,20 @@
 //! laser-spot event maps peaks away from the truth (`examples/mi_line_probe`); they are the
 //! default schedule still (dense camera images, the pipeline), and
 //! [`MiRefineOptions::laser_spots`] is the schedule for L2E's static captures.
+//!
+//! # Curvature and lobes (laser spots)
+//! The PSD approximation of MI's Hessian misjudges the valley in which a turn about the
+//! lidar's spin axis trades with a sideways shift; LM damping then crawls along it (50
+//! capped iterations per level from the bench's start). [`Curvature::Secant`] differences
+//! the analytic gradient once per level and updates by BFGS: 5–11 iterations per level, to a
+//! higher maximum. And the unblurred level has a local maximum at every lobe of the lidar's
+//! column lattice; [`MiRefineOptions::lattice_lobes`] walks from lobe to lobe while MI rises.
 
 use nalgebra::{Matrix6, Vector6};
 use rayon::prelude::*;
 
 use crate::geometry::SE3;
+use crate::geometry::camera::CameraModel;
 use crate::graph::factors::mutual_information::{MiError, MiScene, MutualInformation};
 use crate::graph::factors::rendered_mi::RenderedMi;
 use crate::graph::factors::rendered_ncc::RenderedNcc;
@@ -55,7 +64,8 @@ pub struct MiRefineOptions {
     pub blur_px: Vec<f64>,
     /// Iterations per level at most. Default 50.
     pub max_iterations: usize,
-    /// Stop a level when the step is shorter than this (‖ξ‖, mixed m/rad). Default 1e-7.
+    /// Stop a level when the step is shorter than this (‖ξ‖, mixed m/rad). Default 1e-6;
+    /// [`MiRefineOptions::laser_spots`] 1e-5 (0.0006°, 0.01 mm).
     pub step_tolerance: f64,
     /// Keep the translation of the start and refine the rotation only (for a single scene,
     /// whose MI constrains the translation weakly). Default `false`.
@@ -68,10 +78,24 @@ pub struct MiRefineOptions {
     /// Stop a level when an accepted step raises MI by less than this fraction of it.
     /// Default 1e-9.
     pub function_tolerance: f64,
-    /// After the last MI level, score the side lobes up to this many columns away on each
-    /// side about the lidar's spin axis (lidar z, one [`column_spacing`] apart), ascend from
-    /// the two best, and keep the highest MI. Default 0; [`MiRefineOptions::laser_spots`] 8.
-    pub spin_lobes: usize,
+    /// On the last MI level, after its ascent, walk from lobe to lobe of the lidar's column
+    /// lattice while MI rises: turns about the lidar's spin axis (z) by one
+    /// [`column_spacing`] and sideways shifts (lidar y) by one column at the points' median
+    /// range, at most this many moves in all (see `best_lattice_lobe`). A spinning lidar's
+    /// laser spots make an event map with a local maximum of unblurred MI at every such
+    /// lobe. Default 0 (no walk); [`MiRefineOptions::laser_spots`] 12.
+    pub lattice_lobes: usize,
+    /// Accepted steps at most of the ascent from each lobe of the walk (see
+    /// [`MiRefineOptions::lattice_lobes`]): they re-centre the pose on its lobe, and the
+    /// ascent from the best lobe then runs to the end. Default 2.
+    pub lobe_iterations: usize,
+    /// A level of blur `σ > 0` px stops once an accepted step is shorter than
+    /// `blur_step_fraction · σ / f` (`f` the camera's mean focal length in px, so the bound
+    /// is an image motion of that fraction of the blur; ‖ξ‖ in m and rad, as
+    /// [`MiRefineOptions::step_tolerance`], which stays the bound when it is longer). A level
+    /// only has to hand the next one a start inside its basin. Default 0 (off);
+    /// [`MiRefineOptions::laser_spots`] 0.05.
+    pub blur_step_fraction: f64,
     /// After an accepted step, try it doubled (up to 16×) while the objective keeps rising,
     /// and evaluate trial steps without derivatives. Default `false` (every trial with
     /// derivatives, no extrapolation).
@@ -82,7 +106,27 @@ pub struct MiRefineOptions {
     /// the spot density; rescaling gives the blurred levels the whole histogram range.
     /// Levels without blur are left as they are. Default `true`.
     pub renormalise_blurred: bool,
+    /// The curvature each damped Newton step uses. Default [`Curvature::Approximate`];
+    /// [`MiRefineOptions::laser_spots`] [`Curvature::Secant`].
+    pub curvature: Curvature,
 }
+
+/// The curvature (`−∇²f`, positive definite) of the damped Newton steps of [`refine_mi`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Curvature {
+    /// The objective's own PSD approximation at every iterate (it drops the histogram's
+    /// second derivatives; one evaluation per step).
+    Approximate,
+    /// Forward differences of the analytic gradient at the start of each level (six more
+    /// evaluations), then a BFGS update per accepted step. On laser-spot maps the
+    /// approximation misjudges the curvature along the valley in which a turn about the
+    /// lidar's spin axis trades with a sideways shift, and the ascent crawls along it.
+    Secant,
+}
+
+/// The finite-difference step of [`Curvature::Secant`] on unblurred levels (m and rad:
+/// 0.1 mm, 0.006°); blurred levels use their step tolerance when it is longer.
+const DIFFERENCE_STEP: f64 = 1e-4;
 
 impl Default for MiRefineOptions {
     fn default() -> Self {
@@ -100,7 +144,10 @@ impl Default for MiRefineOptions {
             function_tolerance: 1e-9,
             renormalise_blurred: true,
             extrapolate: false,
-            spin_lobes: 0,
+            lattice_lobes: 0,
+            lobe_iterations: 2,
+            blur_step_fraction: 0.0,
+            curvature: Curvature::Approximate,
         }
     }
 }
@@ -109,9 +156,11 @@ impl MiRefineOptions {
     /// The schedule for laser-spot event maps (L2E's static captures): rendered MI levels at
     /// 16, 8 and 4 px with [`RenderedWeights::FittedFiring`] weights, then unblurred MI on
     /// the points inside the image shrunk by 15 % at the pose they reached, with step
-    /// extrapolation, from the end and from the best side lobes about the lidar's spin axis
-    /// ([`MiRefineOptions::spin_lobes`]). Pass an objective restricted with a margin ≥ 0
-    /// (every point the camera can see near the guess), e.g.
+    /// extrapolation and a walk over the lobes of the lidar's column lattice
+    /// ([`MiRefineOptions::lattice_lobes`]). Every level steps with the secant curvature
+    /// ([`Curvature::Secant`]) and a blurred level stops at an image motion of 5 % of its
+    /// blur per step ([`MiRefineOptions::blur_step_fraction`]). Pass an objective restricted
+    /// with a margin ≥ 0 (every point the camera can see near the guess), e.g.
     /// `restricted_to_view(&guess, 0.25)`.
     pub fn laser_spots() -> MiRefineOptions {
         MiRefineOptions {
@@ -119,7 +168,10 @@ impl MiRefineOptions {
             mi_view_margin: Some(-0.15),
             blur_px: vec![0.0],
             extrapolate: true,
-            spin_lobes: 8,
+            lattice_lobes: 12,
+            blur_step_fraction: 0.05,
+            step_tolerance: 1e-5,
+            curvature: Curvature::Secant,
             ..MiRefineOptions::default()
         }
     }
@@ -325,6 +377,20 @@ pub fn refine_mi(
 ) -> Result<MiRefineResult, MiError> {
     let mut pose = *start;
     let mut levels = Vec::new();
+    // The step tolerance of a level of blur `sigma` px.
+    let focal = {
+        let k = objective.camera.pinhole();
+        0.5 * (k.fx + k.fy)
+    };
+    let tolerance = |sigma: f64| {
+        if sigma > 0.0 && focal > 0.0 {
+            options
+                .step_tolerance
+                .max(options.blur_step_fraction * sigma / focal)
+        } else {
+            options.step_tolerance
+        }
+    };
     // The rendered levels score every `rendered_stride`-th point (normals included).
     let rendered = if options.rendered_blur_px.is_empty() {
         None
@@ -354,12 +420,12 @@ pub fn refine_mi(
         let (p, record, kind) = match options.rendered_measure {
             RenderedMeasure::MutualInformation => {
                 let level = RenderedMi::new(level_input, sigma, stride, &pose)?;
-                let (p, record, _) = ascend(&level, pose, options)?;
+                let (p, record, _) = ascend(&level, pose, options, tolerance(sigma), None)?;
                 (p, record, MiLevelKind::RenderedMutualInformation)
             }
             RenderedMeasure::Correlation => {
                 let level = RenderedNcc::new(level_input, sigma, stride)?;
-                let (p, record, _) = ascend(&level, pose, options)?;
+                let (p, record, _) = ascend(&level, pose, options, tolerance(sigma), None)?;
                 (p, record, MiLevelKind::Correlation)
             }
         };
@@ -387,45 +453,12 @@ pub fn refine_mi(
             1
         };
         let level = level_objective(objective, sigma, stride, options.renormalise_blurred);
-        let (mut p, mut record, mut hessian) = ascend(&level, pose, options)?;
-        if l + 1 == n_levels && options.spin_lobes > 0 {
-            // The returns of a spinning lidar lie on a lattice that a rotation about its spin
-            // axis (lidar z) by one column spacing maps onto itself: unblurred MI has a side
-            // lobe there. Ascend from the neighbouring lobes too and keep the highest.
-            if let Some(step) = column_spacing(objective) {
-                // Score the lobes k = ±1…±spin_lobes columns away (value only), then ascend
-                // from the two best and keep an end that beats this one.
-                let n = options.spin_lobes as i32;
-                let centre = p;
-                let at = |k: i32| {
-                    let phi = k as f64 * step;
-                    centre.compose(&SE3::exp(&Vector6::new(0.0, 0.0, 0.0, 0.0, 0.0, phi)))
-                };
-                let mut scored: Vec<(f64, i32)> = (-n..=n)
-                    .filter(|k| *k != 0)
-                    .filter_map(|k| level.value(&at(k), false).ok().map(|v| (v.0, k)))
-                    .collect();
-                // Highest first; ties keep the smaller |k|, then the negative one.
-                scored.sort_by(|a, b| {
-                    b.0.total_cmp(&a.0)
-                        .then(a.1.abs().cmp(&b.1.abs()))
-                        .then(a.1.cmp(&b.1))
-                });
-                for &(_, k) in scored.iter().take(2) {
-                    if let Ok((q, r, h)) = ascend(&level, at(k), options)
-                        && r.mi_end > record.mi_end
-                    {
-                        (p, hessian) = (q, h);
-                        record = MiLevel {
-                            mi_start: record.mi_start,
-                            iterations: record.iterations + r.iterations,
-                            evaluations: record.evaluations + r.evaluations,
-                            ..r
-                        };
-                    }
-                }
+        let (p, record, hessian) = match column_spacing(objective) {
+            Some(step) if l + 1 == n_levels && options.lattice_lobes > 0 => {
+                best_lattice_lobe(&level, &pose, step, options)?
             }
-        }
+            _ => ascend(&level, pose, options, tolerance(sigma), None)?,
+        };
         pose = p;
         last = Some((record.mi_end, hessian));
         levels.push(MiLevel {
@@ -448,21 +481,201 @@ pub fn refine_mi(
     })
 }
 
+/// The median range of the points of every scene, metres (`None` without points).
+fn median_range(objective: &MutualInformation) -> Option<f64> {
+    let mut r: Vec<f64> = objective
+        .scenes
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.norm()))
+        .filter(|r| r.is_finite())
+        .collect();
+    if r.is_empty() {
+        return None;
+    }
+    let mid = r.len() / 2;
+    Some(*r.select_nth_unstable_by(mid, f64::total_cmp).1)
+}
+
+/// The start of the last MI level among the lattice lobes about `pose`, on `level`.
+///
+/// The returns of a spinning lidar lie on a lattice of columns (`step` apart, rad), and an
+/// event map of its laser spots is an image of that lattice, so unblurred MI has a local
+/// maximum wherever the projected points land on spots again: after a turn about the
+/// lidar's spin axis (z) by a whole number of columns, and after a sideways shift (lidar y)
+/// that moves the points at the median range by one column, `median_range · step`, while
+/// the points at other ranges slip. The blurred levels cannot tell these lobes apart.
+///
+/// From an ascent at `pose`, the walk tries the moves (turn, shift) in turn, each `+` and,
+/// when `+` gained nothing, `−`. A move is taken when MI where it lands (value only) beats
+/// the best so far; the pose is then re-centred on its lobe by a short ascent
+/// ([`MiRefineOptions::lobe_iterations`] steps) and the move repeated. The walk stops when
+/// every move has been tried from the best pose without gain, or after
+/// [`MiRefineOptions::lattice_lobes`] moves in all, and the ascent from the best runs to the
+/// end. On the protocol's captures the converged lobes' MI falls monotonically with their
+/// distance from the truth's (0.3157, 0.3137, 0.3122, 0.3108, 0.3085 nats for 0…4 columns
+/// away), and a landing scores above the best exactly when its lobe's converged MI does (in
+/// the 30 probes traced, from the bench's start and from two of the protocol's: the
+/// ascents from a landing gained 0.0001–0.0003 nats, the lobes differ by 0.0015–0.002). Returns the best end, the record
+/// (every evaluation) and the curvature at the best end.
+fn best_lattice_lobe(
+    level: &MutualInformation,
+    pose: &SE3,
+    step: f64,
+    options: &MiRefineOptions,
+) -> Result<(SE3, MiLevel, Matrix6<f64>), MiError> {
+    let (mut best, first, mut curvature) =
+        ascend(level, *pose, options, options.step_tolerance, None)?;
+    let (mut iterations, mut evaluations) = (first.iterations, first.evaluations);
+    let mut best_mi = first.mi_end;
+    let short = MiRefineOptions {
+        max_iterations: options.lobe_iterations,
+        ..options.clone()
+    };
+    let shift = median_range(level).map_or(0.0, |r| r * step);
+    let moves = [
+        Vector6::new(0.0, 0.0, 0.0, 0.0, 0.0, step),
+        Vector6::new(0.0, shift, 0.0, 0.0, 0.0, 0.0),
+    ];
+    // Try the moves in turn until every one has been tried from the best pose without gain.
+    // A move is tried `+` then `−`: scored where it lands (value only), and when that beats
+    // the best, taken, re-centred on its lobe by a short ascent, and repeated.
+    let mut moved_lobes = 0;
+    let mut stale = 0;
+    let usable: Vec<&Vector6<f64>> = moves.iter().filter(|m| m.norm() > 0.0).collect();
+    let mut next = 0;
+    while stale < usable.len() && moved_lobes < options.lattice_lobes {
+        let m = usable[next % usable.len()];
+        next += 1;
+        let mut gained = false;
+        for direction in [1.0, -1.0] {
+            while moved_lobes < options.lattice_lobes {
+                let trial = best.compose(&SE3::exp(&(m * direction)));
+                evaluations += 1;
+                match level.value(&trial, false) {
+                    Ok((v, _, _)) if v > best_mi => {}
+                    _ => break,
+                }
+                let Ok((end, record, b)) =
+                    ascend(level, trial, &short, short.step_tolerance, Some(curvature))
+                else {
+                    break;
+                };
+                iterations += record.iterations;
+                evaluations += record.evaluations;
+                (best, best_mi, curvature) = (end, record.mi_end, b);
+                moved_lobes += 1;
+                gained = true;
+            }
+            if gained {
+                break;
+            }
+        }
+        // A move that gained has just been tried from the new best in its direction.
+        stale = if gained { 1 } else { stale + 1 };
+    }
+    if moved_lobes > 0 {
+        // The probes are short: finish the ascent from the best of them.
+        let (end, record, b) = ascend(
+            level,
+            best,
+            options,
+            options.step_tolerance,
+            Some(curvature),
+        )?;
+        iterations += record.iterations;
+        evaluations += record.evaluations;
+        (best, best_mi, curvature) = (end, record.mi_end, b);
+    }
+    Ok((
+        best,
+        MiLevel {
+            kind: MiLevelKind::MutualInformation,
+            blur_px: 0.0,
+            mi_start: first.mi_start,
+            mi_end: best_mi,
+            iterations,
+            evaluations,
+        },
+        curvature,
+    ))
+}
+
+/// `−∇²f` at `pose` by forward differences of the analytic gradient `gradient` (steps `h`
+/// along each tangent axis, m and rad), symmetrised and made positive definite (eigenvalues
+/// raised to at least 1e-3 of the largest): the curvature [`Curvature::Secant`] starts from.
+/// Six evaluations with derivatives.
+fn curvature_by_differences<O: Ascendable>(
+    objective: &O,
+    pose: &SE3,
+    gradient: &Vector6<f64>,
+    h: f64,
+) -> Result<Matrix6<f64>, MiError> {
+    let mut m = Matrix6::zeros();
+    for j in 0..6 {
+        let mut e = Vector6::zeros();
+        e[j] = h;
+        let g = objective.value(&pose.compose(&SE3::exp(&e)), true)?.1;
+        m.set_column(j, &((gradient - g) / h));
+    }
+    Ok(positive_definite(&((m + m.transpose()) * 0.5)))
+}
+
+/// `m` (symmetric) with its eigenvalues raised to at least 1e-3 of the largest (and 1e-12).
+fn positive_definite(m: &Matrix6<f64>) -> Matrix6<f64> {
+    let eigen = m.symmetric_eigen();
+    let floor = (1e-3 * eigen.eigenvalues.max()).max(1e-12);
+    let values = eigen.eigenvalues.map(|v| v.max(floor));
+    eigen.eigenvectors * Matrix6::from_diagonal(&values) * eigen.eigenvectors.transpose()
+}
+
+/// The BFGS update of the curvature `b` (`−∇²f`, positive definite) after the step `s` that
+/// changed the gradient by `y = g_old − g_new`; skipped when `sᵀy` is not clearly positive
+/// (the update would lose positive definiteness).
+fn bfgs_update(b: &mut Matrix6<f64>, s: &Vector6<f64>, y: &Vector6<f64>) {
+    let sy = s.dot(y);
+    let bs = *b * s;
+    let sbs = s.dot(&bs);
+    if sy <= 1e-10 * s.norm() * y.norm() || sbs <= 0.0 {
+        return;
+    }
+    *b += y * y.transpose() / sy - bs * bs.transpose() / sbs;
+}
+
 /// The damped Newton ascent of one level: the end pose, its record (kind
-/// `MutualInformation`, blur 0: the caller fills them in) and the Hessian at the end.
+/// `MutualInformation`, blur 0: the caller fills them in) and the curvature at the end.
+/// `difference_step` is the finite-difference step of [`Curvature::Secant`] (m and rad);
+/// `initial`, when given, is that mode's starting curvature instead of differences.
 fn ascend<O: Ascendable>(
     objective: &O,
     mut pose: SE3,
     options: &MiRefineOptions,
+    step_tolerance: f64,
+    initial: Option<Matrix6<f64>>,
 ) -> Result<(SE3, MiLevel, Matrix6<f64>), MiError> {
     let mut eval = objective.value(&pose, true)?;
     let mut evaluations = 1;
     let mi_start = eval.0;
+    // The secant curvature, carried across iterations (None: the approximation per iterate).
+    let mut secant = match options.curvature {
+        Curvature::Approximate => None,
+        Curvature::Secant => Some(match initial {
+            Some(b) => b,
+            None => {
+                evaluations += 6;
+                curvature_by_differences(
+                    objective,
+                    &pose,
+                    &eval.1,
+                    step_tolerance.max(DIFFERENCE_STEP),
+                )?
+            }
+        }),
+    };
     let mut lambda = 1e-3;
     let mut iterations = 0;
     let mut rejections = 0;
     while iterations < options.max_iterations && rejections < 12 {
-        let (mut h, mut g) = (eval.2, eval.1);
+        let (mut h, mut g) = (secant.unwrap_or(eval.2), eval.1);
         if options.rotation_only {
             // Translation fixed: decouple it and give it no gradient.
             for i in 0..3 {
@@ -483,72 +696,59 @@ fn ascend<O: Ascendable>(
         };
         let candidate = pose.compose(&SE3::exp(&step));
         evaluations += 1;
-        if !options.extrapolate {
+        // The accepted pose, its evaluation and the step taken (tangent vector).
+        let accepted = if !options.extrapolate {
             match objective.value(&candidate, true) {
-                Ok(e) if e.0 > eval.0 => {
-                    let gain = e.0 - eval.0;
-                    pose = candidate;
-                    eval = e;
-                    iterations += 1;
-                    rejections = 0;
-                    lambda = (lambda / 3.0).max(1e-9);
-                    if step.norm() < options.step_tolerance
-                        || gain <= options.function_tolerance * eval.0.abs()
-                    {
-                        break;
-                    }
-                }
-                _ => {
-                    // A rejected step shorter than the tolerance: the next ones are shorter.
-                    if step.norm() < options.step_tolerance {
-                        break;
-                    }
-                    lambda *= 4.0;
-                    rejections += 1;
-                }
+                Ok(e) if e.0 > eval.0 => Some((candidate, e, step)),
+                _ => None,
             }
-            continue;
-        }
-        match objective.value(&candidate, false) {
-            Ok(e) if e.0 > eval.0 => {
-                // Accepted; while doubling the step keeps gaining, take the longer one (the
-                // PSD approximations overestimate the curvature along flat valleys).
-                let (mut best, mut best_value) = (candidate, e.0);
-                let mut scale = 2.0;
-                while scale <= 16.0 {
-                    let longer = pose.compose(&SE3::exp(&(step * scale)));
-                    evaluations += 1;
-                    match objective.value(&longer, false) {
-                        Ok(l) if l.0 > best_value => {
-                            best = longer;
-                            best_value = l.0;
-                            scale *= 2.0;
+        } else {
+            match objective.value(&candidate, false) {
+                Ok(e) if e.0 > eval.0 => {
+                    // Accepted; while doubling the step keeps gaining, take the longer one
+                    // (the PSD approximations overestimate the curvature along flat valleys).
+                    let (mut best, mut best_value, mut taken) = (candidate, e.0, step);
+                    let mut scale = 2.0;
+                    while scale <= 16.0 {
+                        let longer = pose.compose(&SE3::exp(&(step * scale)));
+                        evaluations += 1;
+                        match objective.value(&longer, false) {
+                            Ok(l) if l.0 > best_value => {
+                                (best, best_value, taken) = (longer, l.0, step * scale);
+                                scale *= 2.0;
+                            }
+                            _ => break,
                         }
-                        _ => break,
+                    }
+                    evaluations += 1;
+                    match objective.value(&best, true) {
+                        Ok(e) => Some((best, e, taken)),
+                        Err(_) => None,
                     }
                 }
-                evaluations += 1;
-                let Ok(e) = objective.value(&best, true) else {
-                    lambda *= 4.0;
-                    rejections += 1;
-                    continue;
-                };
+                _ => None,
+            }
+        };
+        match accepted {
+            Some((next, e, taken)) => {
                 let gain = e.0 - eval.0;
-                let moved = step.norm() * scale / 2.0;
-                pose = best;
+                if let Some(b) = secant.as_mut() {
+                    bfgs_update(b, &taken, &(eval.1 - e.1));
+                }
+                pose = next;
                 eval = e;
                 iterations += 1;
                 rejections = 0;
                 lambda = (lambda / 3.0).max(1e-9);
-                if moved < options.step_tolerance
+                if taken.norm() < step_tolerance
                     || gain <= options.function_tolerance * eval.0.abs()
                 {
                     break;
                 }
             }
-            _ => {
+            None => {
                 // A rejected step shorter than the tolerance: the next ones are shorter still.
-                if step.norm() < options.step_tolerance {
+                if step.norm() < step_tolerance {
                     break;
                 }
                 lambda *= 4.0;
@@ -564,7 +764,7 @@ fn ascend<O: Ascendable>(
         iterations,
         evaluations,
     };
-    Ok((pose, record, eval.2))
+    Ok((pose, record, secant.unwrap_or(eval.2)))
 }
 
 /// The coarse search stage of [`search_and_refine_mi`].
@@ -634,7 +834,13 @@ pub fn search_and_refine_mi(
             }
             SE3::exp(&xi).compose(guess)
         };
-        match ascend(&level, start, &level_options) {
+        match ascend(
+            &level,
+            start,
+            &level_options,
+            level_options.step_tolerance,
+            None,
+        ) {
             Ok((pose, record, _)) if best.as_ref().is_none_or(|b| record.mi_end > b.1) => {
                 best = Some((pose, record.mi_end))
             }
@@ -877,6 +1083,161 @@ mod tests {
         assert!(
             rot < 0.2 * start_rot,
             "rotation error {rot}° from {start_rot}°"
+        );
+    }
+
+    /// `f(T) = −½ xᵀ A x` with `x = log(T)`: a concave quadratic about the identity whose
+    /// own "approximation" of the curvature is `approx` (to test the ascent's modes).
+    struct Quadratic {
+        a: Matrix6<f64>,
+        approx: Matrix6<f64>,
+    }
+
+    impl Ascendable for Quadratic {
+        fn value(
+            &self,
+            pose: &SE3,
+            _derivatives: bool,
+        ) -> Result<(f64, Vector6<f64>, Matrix6<f64>), MiError> {
+            let x = pose.log();
+            // The gradient for a right perturbation: ∂/∂δ f(T exp δ) = −(A x)ᵀ J_r⁻¹(x);
+            // by central differences here, which is exact enough for these tests.
+            let f = |t: &SE3| {
+                let x = t.log();
+                -0.5 * x.dot(&(self.a * x))
+            };
+            let mut g = Vector6::zeros();
+            for j in 0..6 {
+                let mut e = Vector6::zeros();
+                e[j] = 1e-6;
+                g[j] = (f(&pose.compose(&SE3::exp(&e))) - f(&pose.compose(&SE3::exp(&-e)))) / 2e-6;
+            }
+            Ok((-0.5 * x.dot(&(self.a * x)), g, self.approx))
+        }
+    }
+
+    /// A valley 1000 times narrower across than along, turned 45° between two axes.
+    fn valley() -> Matrix6<f64> {
+        let mut a = Matrix6::identity();
+        let (along, across) = (1.0, 1000.0);
+        a[(2, 2)] = 0.5 * (along + across);
+        a[(5, 5)] = 0.5 * (along + across);
+        a[(2, 5)] = 0.5 * (across - along);
+        a[(5, 2)] = 0.5 * (across - along);
+        a
+    }
+
+    #[test]
+    fn the_bfgs_update_meets_the_secant_equation_and_stays_positive() {
+        let mut b = Matrix6::identity() * 2.0;
+        b[(0, 1)] = 0.5;
+        b[(1, 0)] = 0.5;
+        let s = Vector6::new(0.1, -0.2, 0.05, 0.0, 0.3, -0.1);
+        let a = valley();
+        let y = a * s;
+        bfgs_update(&mut b, &s, &y);
+        assert!((b * s - y).norm() < 1e-12 * y.norm(), "B s = {:?}", b * s);
+        assert!(b.cholesky().is_some(), "not positive definite: {b}");
+        // A step along which the gradient grew (sᵀy < 0) leaves B as it was.
+        let before = b;
+        bfgs_update(&mut b, &s, &(-y));
+        assert_eq!(b, before);
+    }
+
+    #[test]
+    fn the_differenced_curvature_of_a_quadratic_is_its_hessian() {
+        let a = valley();
+        let q = Quadratic {
+            a,
+            approx: Matrix6::identity(),
+        };
+        let pose = SE3::exp(&Vector6::zeros());
+        let g = q.value(&pose, true).unwrap().1;
+        let b = curvature_by_differences(&q, &pose, &g, DIFFERENCE_STEP).unwrap();
+        // Forward differences of a quadratic's gradient: exact up to the gradient's own
+        // differencing error and the group's curvature at the step, O(h·‖A‖).
+        assert!((b - a).norm() < 1e-2 * a.norm(), "{b} vs {a}");
+    }
+
+    /// From the same start, the secant curvature reaches the top of a narrow turned valley
+    /// in a few steps; the diagonal "approximation" (it misses the turn) crawls along it.
+    #[test]
+    fn the_secant_curvature_climbs_a_turned_valley_that_the_approximation_crawls() {
+        let a = valley();
+        let q = Quadratic {
+            a,
+            approx: Matrix6::from_diagonal(&a.diagonal()),
+        };
+        let start = SE3::exp(&Vector6::new(0.0, 0.0, 0.05, 0.0, 0.0, 0.05));
+        let run = |curvature| {
+            let options = MiRefineOptions {
+                curvature,
+                max_iterations: 30,
+                step_tolerance: 1e-9,
+                function_tolerance: 0.0,
+                ..MiRefineOptions::default()
+            };
+            let (end, record, _) = ascend(&q, start, &options, 1e-9, None).unwrap();
+            (end.log().norm(), record.iterations)
+        };
+        let (secant_error, secant_iterations) = run(Curvature::Secant);
+        let (approx_error, _) = run(Curvature::Approximate);
+        assert!(
+            secant_error < 1e-6 && secant_iterations <= 10,
+            "secant: {secant_error} after {secant_iterations} steps"
+        );
+        assert!(
+            approx_error > 1e3 * secant_error.max(1e-9),
+            "the approximation reached {approx_error} (secant {secant_error})"
+        );
+    }
+
+    /// On simulated laser-spot captures, a start three columns off about the lidar's spin
+    /// axis (and 1 cm sideways) ends on the truth's lobe with the lattice walk, and on a
+    /// side lobe without it.
+    #[test]
+    fn the_lattice_walk_leaves_a_side_lobe_for_the_truths() {
+        use crate::testing::mi_static_scenes::{StaticCaptureOptions, static_captures};
+        let captures = static_captures(&StaticCaptureOptions {
+            scenes: 10,
+            ..StaticCaptureOptions::default()
+        })
+        .unwrap();
+        let truth = captures.t_cam_lidar;
+        let objective = MutualInformation::new(captures.camera, captures.scenes).unwrap();
+        let step = column_spacing(&objective).unwrap();
+        let start = truth.compose(&SE3::exp(&Vector6::new(
+            0.0,
+            0.01,
+            0.0,
+            0.0,
+            0.0,
+            3.0 * step,
+        )));
+        let view = objective.restricted_to_view(&start, 0.25);
+        let error = |lobes: usize| {
+            let options = MiRefineOptions {
+                // The unblurred level only: the start is already on a lobe.
+                rendered_blur_px: vec![],
+                lattice_lobes: lobes,
+                ..MiRefineOptions::laser_spots()
+            };
+            let end = refine_mi(&view, &start, &options).unwrap().t_cam_lidar;
+            let d = truth.inverse().compose(&end);
+            (
+                d.rotation().angle().to_degrees(),
+                d.translation().norm() * 1e3,
+            )
+        };
+        let (walked_deg, walked_mm) = error(12);
+        assert!(
+            walked_deg < 0.05 && walked_mm < 3.0,
+            "with the walk: {walked_deg:.4}°, {walked_mm:.2} mm"
+        );
+        let (stayed_deg, _) = error(0);
+        assert!(
+            stayed_deg > 0.25,
+            "without the walk the start's lobe should hold: {stayed_deg:.4}°"
         );
     }
 }
