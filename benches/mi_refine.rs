@@ -7,7 +7,10 @@
 //!   off, after `restricted_to_view` (the whole refinement, blurring included);
 //! - `laser_spots_from_2deg_5cm`: the same start with `MiRefineOptions::laser_spots()` (rendered
 //!   MI levels with fitted weights, normals included, then unblurred MI). Measured
-//!   2026-12-18 with two other builds on the machine: 16.6 s [16.06, 17.22].
+//!   2026-12-18 with two other builds on the machine: 16.6 s [16.06, 17.22]; 2026-12-21,
+//!   machine otherwise idle, with the secant curvature and the lattice walk: 7.74 s
+//!   [7.35, 8.15], ending 0.0017° and 0.04 mm from the truth (`MI_SCHEDULE=laser_spots
+//!   cargo run --release --example mi_bench_check`). Not yet under issue 8's 2 s.
 //!
 //! Run: `CARGO_TARGET_DIR=/work/tgt-mi cargo bench --bench mi_refine`.
 //!

@@ -234,7 +234,11 @@ fn main() {
         "restarts uniformly within ±{range_deg}° and ±{:.0} cm per axis:",
         range_m * 100.0
     );
-    let (ends, failed, secs) = run(range_deg, range_m, n_starts, 7, true);
+    // MI_SEED: the starts' random seed (default 7; the basin rows use 11).
+    let seed = env_list("MI_SEED")
+        .and_then(|v| v.first().copied())
+        .map_or(7, |s| s as u64);
+    let (ends, failed, secs) = run(range_deg, range_m, n_starts, seed, true);
     let errs: Vec<(f64, f64)> = ends.iter().map(|t| errors(&truth, t)).collect();
     let converged = errs.iter().filter(|e| e.0 <= 0.1 && e.1 <= 5.0).count();
     // Spread: std of the end poses about their mean, in the tangent space at the truth.
