@@ -18,7 +18,7 @@
 //! The PSD approximation of MI's Hessian misjudges the valley in which a turn about the
 //! lidar's spin axis trades with a sideways shift; LM damping then crawls along it (50
 //! capped iterations per level from the bench's start). [`Curvature::Secant`] differences
-//! the analytic gradient once per level and updates by BFGS: 5–11 iterations per level, to a
+//! the analytic gradient once per level and updates by BFGS: 5–8 iterations per level, to a
 //! higher maximum. And the unblurred level has a local maximum at every lobe of the lidar's
 //! column lattice; [`MiRefineOptions::lattice_lobes`] walks from lobe to lobe while MI rises.
 
@@ -453,11 +453,10 @@ pub fn refine_mi(
             1
         };
         let level = level_objective(objective, sigma, stride, options.renormalise_blurred);
-        let (p, record, hessian) = match column_spacing(objective) {
-            Some(step) if l + 1 == n_levels && options.lattice_lobes > 0 => {
-                best_lattice_lobe(&level, &pose, step, options)?
-            }
-            _ => ascend(&level, pose, options, tolerance(sigma), None)?,
+        let walk = l + 1 == n_levels && options.lattice_lobes > 0;
+        let (p, record, hessian) = match walk.then(|| column_spacing(objective)).flatten() {
+            Some(step) => best_lattice_lobe(&level, &pose, step, tolerance(sigma), options)?,
+            None => ascend(&level, pose, options, tolerance(sigma), None)?,
         };
         pose = p;
         last = Some((record.mi_end, hessian));
@@ -496,7 +495,8 @@ fn median_range(objective: &MutualInformation) -> Option<f64> {
     Some(*r.select_nth_unstable_by(mid, f64::total_cmp).1)
 }
 
-/// The start of the last MI level among the lattice lobes about `pose`, on `level`.
+/// The end of the last MI level, `level`, from `pose`: its ascent (steps down to
+/// `step_tolerance`), then a walk over the lobes of the lidar's column lattice.
 ///
 /// The returns of a spinning lidar lie on a lattice of columns (`step` apart, rad), and an
 /// event map of its laser spots is an image of that lattice, so unblurred MI has a local
@@ -513,18 +513,20 @@ fn median_range(objective: &MutualInformation) -> Option<f64> {
 /// [`MiRefineOptions::lattice_lobes`] moves in all, and the ascent from the best runs to the
 /// end. On the protocol's captures the converged lobes' MI falls monotonically with their
 /// distance from the truth's (0.3157, 0.3137, 0.3122, 0.3108, 0.3085 nats for 0…4 columns
-/// away), and a landing scores above the best exactly when its lobe's converged MI does (in
-/// the 30 probes traced, from the bench's start and from two of the protocol's: the
-/// ascents from a landing gained 0.0001–0.0003 nats, the lobes differ by 0.0015–0.002). Returns the best end, the record
-/// (every evaluation) and the curvature at the best end.
+/// away). In the 30 probes traced (from the bench's start and two of the protocol's) a
+/// landing scored above the best exactly when its lobe's converged MI did: the ascents from
+/// a landing gained 0.0001–0.0003 nats, the lobes differ by 0.0015–0.002. Not always: one
+/// of 20 further protocol starts (`MI_SEED=11`) stops four lobes short, and ascending from
+/// every landing instead did not mend it. Returns the best end, the record (every
+/// evaluation) and the curvature at the best end.
 fn best_lattice_lobe(
     level: &MutualInformation,
     pose: &SE3,
     step: f64,
+    step_tolerance: f64,
     options: &MiRefineOptions,
 ) -> Result<(SE3, MiLevel, Matrix6<f64>), MiError> {
-    let (mut best, first, mut curvature) =
-        ascend(level, *pose, options, options.step_tolerance, None)?;
+    let (mut best, first, mut curvature) = ascend(level, *pose, options, step_tolerance, None)?;
     let (mut iterations, mut evaluations) = (first.iterations, first.evaluations);
     let mut best_mi = first.mi_end;
     let short = MiRefineOptions {
@@ -556,7 +558,7 @@ fn best_lattice_lobe(
                     _ => break,
                 }
                 let Ok((end, record, b)) =
-                    ascend(level, trial, &short, short.step_tolerance, Some(curvature))
+                    ascend(level, trial, &short, step_tolerance, Some(curvature))
                 else {
                     break;
                 };
@@ -575,13 +577,7 @@ fn best_lattice_lobe(
     }
     if moved_lobes > 0 {
         // The probes are short: finish the ascent from the best of them.
-        let (end, record, b) = ascend(
-            level,
-            best,
-            options,
-            options.step_tolerance,
-            Some(curvature),
-        )?;
+        let (end, record, b) = ascend(level, best, options, step_tolerance, Some(curvature))?;
         iterations += record.iterations;
         evaluations += record.evaluations;
         (best, best_mi, curvature) = (end, record.mi_end, b);
