@@ -24,6 +24,7 @@ use nalgebra::{DVector, Matrix3};
 use super::distortion_init::{
     K1_INDEX, has_radial_distortion, radial_distortion_step, undistort_views,
 };
+use super::focal_sweep::focal_from_line_sweep;
 use super::iac::{IacModel, intrinsics_from_homographies};
 use super::line_dlt::{MIN_LINES_NON_PLANAR, projection_from_lines};
 use super::line_homography::{MIN_LINES_PLANAR, homography_from_lines};
@@ -42,6 +43,13 @@ pub enum IntrinsicsMethod {
         model: IacModel,
         /// Views used.
         views: usize,
+    },
+    /// One planar view whose image of the absolute conic was not positive definite: square
+    /// pixels and the principal point at the image centre assumed, `f` from a sweep of the
+    /// line RMS ([`focal_from_line_sweep`]).
+    FocalSweep {
+        /// Line RMS (px) at the chosen focal length.
+        rms_px: f64,
     },
     /// Median of the per-view 3×4 DLT intrinsics of `views` non-planar views.
     DltMedian {
@@ -84,6 +92,10 @@ impl fmt::Display for CameraInitReport {
             IntrinsicsMethod::Iac { model, views } => writeln!(
                 f,
                 "intrinsics: image of the absolute conic from {views} planar views ({model})"
+            )?,
+            IntrinsicsMethod::FocalSweep { rms_px } => writeln!(
+                f,
+                "intrinsics: one planar view with too little perspective for the image of the absolute conic: square pixels and the principal point at the image centre ASSUMED, f from a sweep of the line RMS ({rms_px:.3} px at the best f; see the bundle adjustment's sigma of f)"
             )?,
             IntrinsicsMethod::DltMedian {
                 views,
@@ -208,9 +220,13 @@ fn linear_k(
     let mut first_error = None;
     let (k, method) = if planar {
         let mut hs = Vec::new();
+        let mut homography_views = Vec::new();
         for v in views {
             match homography_from_lines(v) {
-                Ok(h) => hs.push(h),
+                Ok(h) => {
+                    hs.push(h);
+                    homography_views.push(v);
+                }
                 Err(e) => {
                     first_error.get_or_insert(e);
                 }
@@ -219,14 +235,33 @@ fn linear_k(
         if hs.is_empty() {
             return Err(no_views(first_error, MIN_LINES_PLANAR));
         }
-        let est = intrinsics_from_homographies(&hs, resolution)?;
-        (
-            est.k,
-            IntrinsicsMethod::Iac {
-                model: est.model,
-                views: est.views,
-            },
-        )
+        match intrinsics_from_homographies(&hs, resolution) {
+            Ok(est) => (
+                est.k,
+                IntrinsicsMethod::Iac {
+                    model: est.model,
+                    views: est.views,
+                },
+            ),
+            // One view that noise made indefinite: the best focal length of the line fit.
+            Err(LineInitError::NoIntrinsics(iac)) if hs.len() == 1 => {
+                let sweep = focal_from_line_sweep(homography_views[0], resolution).map_err(
+                    |e| match e {
+                        LineInitError::NoIntrinsics(sweep) => {
+                            LineInitError::NoIntrinsics(format!("{iac}; {sweep}"))
+                        }
+                        other => other,
+                    },
+                )?;
+                (
+                    sweep.k,
+                    IntrinsicsMethod::FocalSweep {
+                        rms_px: sweep.rms_px,
+                    },
+                )
+            }
+            Err(e) => return Err(e),
+        }
     } else {
         let mut ks: Vec<Matrix3<f64>> = Vec::new();
         for v in views {

@@ -11,6 +11,7 @@
 //! With **1 view** the principal point is assumed at the image centre
 //! `((w − 1)/2, (h − 1)/2)` (LECalib's "cx, cy fixed or known"), leaving `(B₁₁, B₂₂, B₃₃)`;
 //! when noise makes that conic indefinite, square pixels are assumed too (`B₁₁ = B₂₂`).
+//! Several views whose zero-skew conic comes out indefinite fall back the same way.
 //! [`IacModel`] reports which assumption was used. Before solving, homographies are
 //! normalised by `N` (image centre to the origin, scale `(w + h)/2`), which keeps zero skew
 //! and maps the assumed principal point to 0.
@@ -29,11 +30,12 @@ use super::dlt_support::null_vector;
 pub enum IacModel {
     /// Zero skew (≥ 2 views): `fx, fy, cx, cy` estimated.
     ZeroSkew,
-    /// Zero skew and the principal point at the image centre (1 view): `fx, fy` estimated,
-    /// `cx, cy` assumed.
+    /// Zero skew and the principal point at the image centre (1 view, or several views whose
+    /// [`IacModel::ZeroSkew`] conic was not positive definite): `fx, fy` estimated, `cx, cy`
+    /// assumed.
     CentredPrincipalPoint,
-    /// 1 view when [`IacModel::CentredPrincipalPoint`] gives no positive-definite conic
-    /// (noise on a weakly tilted view): also square pixels, `fx = fy` estimated.
+    /// When [`IacModel::CentredPrincipalPoint`] gives no positive-definite conic either (noise
+    /// on weakly tilted views): also square pixels, `fx = fy` estimated.
     CentredSquarePixels,
 }
 
@@ -42,10 +44,10 @@ impl std::fmt::Display for IacModel {
         match self {
             IacModel::ZeroSkew => f.write_str("zero skew; fx, fy, cx, cy estimated"),
             IacModel::CentredPrincipalPoint => f.write_str(
-                "one view: zero skew and the principal point ASSUMED at the image centre; fx, fy estimated",
+                "zero skew and the principal point ASSUMED at the image centre (one view, or the zero-skew solution was not positive definite); fx, fy estimated",
             ),
             IacModel::CentredSquarePixels => f.write_str(
-                "one view: zero skew, principal point at the image centre and square pixels ASSUMED (the two-focal solution was not positive definite); f estimated",
+                "zero skew, principal point at the image centre and square pixels ASSUMED (the two-focal solution was not positive definite); f estimated",
             ),
         }
     }
@@ -185,16 +187,37 @@ pub fn intrinsics_from_homographies(
             "a homography is not finite".into(),
         ));
     }
-    let (model, kn) = if hn.len() >= 2 {
-        (IacModel::ZeroSkew, solve_iac(&hn, IacModel::ZeroSkew)?)
+    // The most general model the views support first; an indefinite conic (noise outweighing
+    // the perspective) falls back to the next, more assuming one.
+    let models: &[IacModel] = if hn.len() >= 2 {
+        &[
+            IacModel::ZeroSkew,
+            IacModel::CentredPrincipalPoint,
+            IacModel::CentredSquarePixels,
+        ]
     } else {
-        match solve_iac(&hn, IacModel::CentredPrincipalPoint) {
-            Ok(kn) => (IacModel::CentredPrincipalPoint, kn),
-            Err(first) => match solve_iac(&hn, IacModel::CentredSquarePixels) {
-                Ok(kn) => (IacModel::CentredSquarePixels, kn),
-                Err(_) => return Err(first),
-            },
+        &[
+            IacModel::CentredPrincipalPoint,
+            IacModel::CentredSquarePixels,
+        ]
+    };
+    let mut first_error = None;
+    let mut solved = None;
+    for &model in models {
+        match solve_iac(&hn, model) {
+            Ok(kn) => {
+                solved = Some((model, kn));
+                break;
+            }
+            // Degenerate views stay degenerate under any assumption.
+            Err(e @ LineInitError::Degenerate { .. }) => return Err(e),
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
         }
+    }
+    let Some((model, kn)) = solved else {
+        return Err(first_error.expect("every model failed, so one error was kept"));
     };
     let k = n
         .try_inverse()
@@ -245,5 +268,25 @@ mod tests {
                 .to_string()
                 .contains("square pixels ASSUMED")
         );
+    }
+
+    #[test]
+    fn several_views_with_an_indefinite_zero_skew_conic_fall_back_to_a_centred_principal_point() {
+        // Seed 1: two views under 4 px of noise; their zero-skew conic is indefinite.
+        let mut rng = SplitMix64(1);
+        let hs: Vec<Matrix3<f64>> = (0..2)
+            .map(|_| {
+                let scene = random_view(&mut rng, &k_true(), true, 25);
+                homography_from_lines(&scene.observe(4.0, &mut rng)).expect("planar")
+            })
+            .collect();
+        let est = intrinsics_from_homographies(&hs, RESOLUTION).expect("the fallback solves");
+        assert_eq!(est.model, IacModel::CentredPrincipalPoint);
+        assert_eq!(est.views, 2);
+        let f = k_true()[(0, 0)];
+        for i in 0..2 {
+            assert!((est.k[(i, i)] - f).abs() < 0.1 * f, "{}", est.k);
+        }
+        assert_eq!((est.k[(0, 2)], est.k[(1, 2)]), (639.5, 359.5));
     }
 }

@@ -401,3 +401,128 @@ fn refine_camera_with_every_intrinsic_held_refines_only_the_poses() {
     let t = refined.poses[0].expect("posed");
     assert!(rotation_error_deg(&scene.t_cam_target, &t) < 0.5);
 }
+
+/// One noisy planar view (σ = 4 px) of the protocol drawn from `seed`.
+fn noisy_planar_view(seed: u64) -> Vec<LineObservation> {
+    let mut rng = SplitMix64(seed);
+    let scene = random_view(&mut rng, &k_true(), true, 25);
+    scene.observe(4.0, &mut rng)
+}
+
+#[test]
+fn one_planar_view_with_an_indefinite_conic_gets_its_focal_length_from_the_sweep() {
+    // Seed 96: 4 px of noise makes both one-view conics indefinite.
+    let obs = noisy_planar_view(96);
+    let h = homography_from_lines(&obs).expect("25 planar lines");
+    assert!(intrinsics_from_homographies(&[h], RESOLUTION).is_err());
+    let init = init_camera(
+        std::slice::from_ref(&obs),
+        true,
+        RESOLUTION,
+        CameraModelKind::PinholeNone,
+    )
+    .expect("the sweep bounds f");
+    let IntrinsicsMethod::FocalSweep { rms_px } = init.report.method else {
+        panic!("{:?}", init.report.method);
+    };
+    assert!(rms_px > 2.0 && rms_px < 6.0, "rms {rms_px}");
+    let f = line_scene::FOCAL_PX;
+    assert!((init.params[0] - f).abs() < 0.05 * f, "{}", init.params);
+    assert_eq!(init.params[0], init.params[1], "square pixels");
+    assert_eq!((init.params[2], init.params[3]), (639.5, 359.5));
+    assert!(init.poses[0].is_some());
+    assert!(init.report.to_string().contains("sweep of the line RMS"));
+    // The bundle adjustment starts from it; the view observes f weakly, and the refinement
+    // says so instead of giving a confident wrong answer.
+    let refined = refine_camera(
+        std::slice::from_ref(&obs),
+        CameraModelKind::PinholeNone,
+        &init,
+        &RefineOptions {
+            sigma_px: 4.0,
+            fixed_intrinsics: vec![2, 3],
+            ..RefineOptions::default()
+        },
+    )
+    .expect("refines");
+    let cov = refined.covariance.as_ref().expect("a covariance");
+    for i in 0..2 {
+        let z = (refined.params[i] - f).abs() / cov[(i, i)].sqrt();
+        assert!(z < 3.0, "{} ± {}", refined.params[i], cov[(i, i)].sqrt());
+        assert!(cov[(i, i)].sqrt() > 0.5 * f, "σ {}", cov[(i, i)].sqrt());
+    }
+    let text = refined.warnings.first().expect("a weak-intrinsics warning");
+    assert!(
+        text.contains("weakly observed (σ fx = ") && text.contains("σ fy = "),
+        "{text}"
+    );
+}
+
+#[test]
+fn one_planar_view_the_sweep_cannot_bound_is_an_error_that_says_both_whys() {
+    // Seed 670: the line RMS is smallest at the sweep's widest field of view.
+    let obs = noisy_planar_view(670);
+    let err = init_camera(&[obs], true, RESOLUTION, CameraModelKind::PinholeNone)
+        .expect_err("f is not bounded");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("not positive definite (μ =")
+            && msg.contains("focal sweep of 56-36666 px")
+            && msg.contains("too little perspective to bound the focal length"),
+        "{msg}"
+    );
+}
+
+/// Medians of the rotation error (deg) and translation error (% of the target origin's
+/// distance) after the bundle adjustment, over `trials` single views of LECalib's protocol
+/// with the seed code's uniform `[0, b]` noise: the paper's non-planar generator at the
+/// issue's scale (1–3 m), or the tilted planar view with the principal point held at the
+/// image centre.
+fn seed_protocol_medians(planar: bool, b_px: f64, trials: usize, seed: u64) -> [f64; 2] {
+    let k = k_true();
+    let mut rng = SplitMix64(seed);
+    let (mut rot, mut tr) = (Vec::new(), Vec::new());
+    for _ in 0..trials {
+        let scene = if planar {
+            random_view(&mut rng, &k, true, 25)
+        } else {
+            line_scene::paper_view(&mut rng, &k, RESOLUTION, [1.0, 3.0], 25)
+        };
+        let views = [scene.observe_uniform(b_px, &mut rng)];
+        let init = init_camera(&views, planar, RESOLUTION, CameraModelKind::PinholeNone)
+            .expect("every protocol view initialises");
+        let options = RefineOptions {
+            sigma_px: b_px,
+            fixed_intrinsics: if planar { vec![2, 3] } else { Vec::new() },
+            ..RefineOptions::default()
+        };
+        let refined = refine_camera(&views, CameraModelKind::PinholeNone, &init, &options)
+            .expect("every protocol view refines");
+        let t = refined.poses[0].expect("the view stays posed");
+        rot.push(rotation_error_deg(&scene.t_cam_target, &t));
+        tr.push(100.0 * translation_error(&scene.t_cam_target, &t));
+    }
+    [median(rot), median(tr)]
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+#[test]
+fn the_seed_protocol_at_the_seed_noise_is_within_half_the_seed_errors() {
+    // Issue 7, accuracy 1: half of the seed's errors (0.05° + 0.49°·b and 1 %·b, its ranges
+    // interpolated) after refinement. `cargo run --release --example line_protocol` prints
+    // the whole table over 1000 trials; here 150 per cell.
+    for planar in [false, true] {
+        for (i, b) in [1.0, 3.0, 5.0].into_iter().enumerate() {
+            let [rot, tr] = seed_protocol_medians(planar, b, 150, 0x5EED_0000 + i as u64);
+            let (goal_rot, goal_tr) = (0.5 * (0.05 + 0.49 * b), 0.5 * b);
+            assert!(
+                rot <= goal_rot && tr <= goal_tr,
+                "planar {planar}, b = {b} px: {rot:.3}° / {tr:.3} % against {goal_rot:.3}° / {goal_tr:.2} %"
+            );
+        }
+    }
+}

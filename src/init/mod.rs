@@ -22,6 +22,7 @@ pub mod camera_init;
 pub mod camera_lines;
 pub mod distortion_init;
 mod dlt_support;
+pub mod focal_sweep;
 pub mod iac;
 pub mod image_lines;
 pub mod line_dlt;
@@ -36,6 +37,7 @@ pub use camera_init::{
 };
 pub use camera_lines::LineObservation;
 pub use distortion_init::{radial_distortion_step, undistort_views};
+pub use focal_sweep::{FocalSweep, focal_from_line_sweep};
 pub use iac::{IacEstimate, IacModel, intrinsics_from_homographies};
 pub use image_lines::camera_lines_from_image;
 pub use line_dlt::{ProjectionInit, decompose_projection, projection_from_lines, rq_decomposition};

@@ -20,7 +20,9 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::weak_intrinsics::{WeakIntrinsics, WeakIntrinsicsOptions, weak_intrinsics};
+use super::weak_intrinsics::{
+    WEAK_SHIFT_PX, WeakIntrinsics, WeakIntrinsicsOptions, weak_intrinsics,
+};
 use super::{CameraInit, LineInitError, LineObservation};
 use crate::geometry::SE3;
 use crate::geometry::camera::CameraModelKind;
@@ -282,7 +284,11 @@ pub fn refine_camera(
             &options.weak,
         )
     });
-    if let Some(w) = weak.as_ref().and_then(WeakIntrinsics::warning) {
+    // The relative test first; when it sees nothing, every coordinate may be weak alike.
+    if let Some(w) = weak
+        .as_ref()
+        .and_then(|w| w.warning().or_else(|| w.absolute_warning(WEAK_SHIFT_PX)))
+    {
         warnings.insert(0, w);
     }
     for (p, i) in poses.iter_mut().zip(&init.poses) {

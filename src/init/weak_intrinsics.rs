@@ -153,7 +153,31 @@ impl WeakIntrinsics {
             sigmas.join(", ")
         ))
     }
+
+    /// The warning when every coordinate is weak alike, which the relative test of
+    /// [`WeakIntrinsics::warning`] cannot see: the coordinates whose σ moves the farthest
+    /// observed point by more than `threshold_px` (e.g. [`WEAK_SHIFT_PX`]), or `None` when
+    /// there are none.
+    pub fn absolute_warning(&self, threshold_px: f64) -> Option<String> {
+        let weak: Vec<String> = (0..4)
+            .filter(|&i| self.sigma_shift_px[i] > threshold_px)
+            .map(|i| format!("σ {} = {:.3} px", PINHOLE_NAMES[i], self.sigma[i]))
+            .collect();
+        if weak.is_empty() {
+            return None;
+        }
+        Some(format!(
+            "{}the lines leave the intrinsics weakly observed ({}; more than {threshold_px} px \
+             of image displacement): show the camera lines in more directions, across the image",
+            self.cause(),
+            weak.join(", ")
+        ))
+    }
 }
+
+/// Weak intrinsics are worth a warning when their σ moves the farthest observed point by
+/// more than this, px (the demo's least-known, cx and cy, have σ ≈ 1 px).
+pub const WEAK_SHIFT_PX: f64 = 5.0;
 
 /// Largest angle (deg) of a line's direction from the principal direction of all of them
 /// (sign-agnostic: the principal eigenvector of `Σ d dᵀ` over unit directions `d`); `None`

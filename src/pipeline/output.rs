@@ -122,7 +122,7 @@ fn weak_intrinsics_warnings(
     cov: &crate::solve::Covariance,
     robust: Option<&super::cluster_covariance::Sigmas>,
 ) -> Vec<String> {
-    use crate::init::weak_intrinsics::{PINHOLE_NAMES, WeakIntrinsicsOptions, weak_intrinsics};
+    use crate::init::weak_intrinsics::{WEAK_SHIFT_PX, WeakIntrinsicsOptions, weak_intrinsics};
     let mut out = Vec::new();
     for (ci, c) in graph.cameras.iter().enumerate() {
         let key = Key::intrinsics(&c.name);
@@ -169,24 +169,13 @@ fn weak_intrinsics_warnings(
             .iter()
             .map(|d| d.sigma_px)
             .fold(0.0, f64::max);
-        if let Some(text) = weak.warning().filter(|_| worst_px > WEAK_INTRINSICS_PX) {
+        if let Some(text) = weak.warning().filter(|_| worst_px > WEAK_SHIFT_PX) {
             out.push(format!("camera `{}`: {focal_cause}{text}", c.name));
             continue;
         }
         // all four weak alike (the relative test above sees nothing): in absolute terms
-        let weak_abs: Vec<String> = (0..4)
-            .filter(|&i| weak.sigma_shift_px[i] > WEAK_INTRINSICS_PX)
-            .map(|i| format!("σ {} = {:.3} px", PINHOLE_NAMES[i], weak.sigma[i]))
-            .collect();
-        if !weak_abs.is_empty() {
-            let cause = weak.cause();
-            out.push(format!(
-                "camera `{}`: {cause}its lines leave the intrinsics weakly observed ({}; more \
-                 than {WEAK_INTRINSICS_PX} px of image displacement): show it lines in more \
-                 directions, across the image",
-                c.name,
-                weak_abs.join(", ")
-            ));
+        if let Some(text) = weak.absolute_warning(WEAK_SHIFT_PX) {
+            out.push(format!("camera `{}`: {text}", c.name));
         }
     }
     out
@@ -298,10 +287,6 @@ fn model_plane_normal(lines: &[[Vector3<f64>; 2]]) -> Vector3<f64> {
     let eig = endpoint_scatter(lines);
     eig.eigenvectors.column(eig.eigenvalues.imin()).into_owned()
 }
-
-/// Weak intrinsics are reported when their σ moves the farthest observed point by more than
-/// this, px (the demo's least-known, cx and cy, have σ ≈ 1 px).
-const WEAK_INTRINSICS_PX: f64 = 5.0;
 
 fn stats(sensor: &str, factor: &str, unit: &str, values: &[f64], outliers: u64) -> ResidualStats {
     let mut abs: Vec<f64> = values

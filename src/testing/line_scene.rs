@@ -6,10 +6,11 @@
 //!
 //! Every endpoint is drawn as a pixel inside the image (20 px margin) and back-projected onto
 //! the target plane or to a random depth, so every line is fully visible; lines shorter than
-//! 100 px are redrawn. Used by the `line_protocol` example and by the line initialiser tests;
-//! not a calibration feature.
+//! 100 px are redrawn. [`paper_view`] and [`LineScene::observe_uniform`] draw views and noise
+//! as the seed paper's own simulation code does. Used by the `line_protocol` example and by
+//! the line initialiser tests; not a calibration feature.
 
-use nalgebra::{Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector2, Vector3};
 
 use super::rng::SplitMix64;
 use crate::geometry::camera::{Camera, CameraModel};
@@ -66,6 +67,70 @@ impl LineScene {
                 LineObservation { model: *m, points }
             })
             .collect()
+    }
+
+    /// The observations with the seed paper's noise (LECalib's `gendata_both.m`,
+    /// `b·rand(2, n)`): each endpoint coordinate plus an independent draw uniform in
+    /// `[0, b_px]` (mean `b/2`, standard deviation `b/√12 ≈ 0.29 b`).
+    pub fn observe_uniform(&self, b_px: f64, rng: &mut SplitMix64) -> Vec<LineObservation> {
+        self.model
+            .iter()
+            .zip(&self.endpoints_px)
+            .map(|(m, e)| {
+                let points = e
+                    .iter()
+                    .map(|p| p + Vector2::new(rng.uniform(0.0, 1.0), rng.uniform(0.0, 1.0)) * b_px)
+                    .collect();
+                LineObservation { model: *m, points }
+            })
+            .collect()
+    }
+}
+
+/// A view drawn as the seed paper's non-planar generator (LECalib's `gendata_both.m`) does,
+/// for a camera `k` with an image of `resolution = [width, height]` px: every endpoint a
+/// pixel uniform over the whole image, back-projected to a depth uniform in
+/// `depths = [d_min, d_max]` (m); a uniformly random rotation and the target origin uniform
+/// in `[0, d_min/2]³` (m). Lines are not redrawn, so some are short.
+pub fn paper_view(
+    rng: &mut SplitMix64,
+    k: &Matrix3<f64>,
+    resolution: [u32; 2],
+    depths: [f64; 2],
+    num_lines: usize,
+) -> LineScene {
+    let [d_min, d_max] = depths;
+    // Uniform on SO(3): a normalised 4-D Gaussian quaternion.
+    let q = Quaternion::new(rng.normal(), rng.normal(), rng.normal(), rng.normal());
+    let rot = SO3::from_quaternion(UnitQuaternion::from_quaternion(q));
+    let t = Vector3::new(
+        rng.uniform(0.0, d_min / 2.0),
+        rng.uniform(0.0, d_min / 2.0),
+        rng.uniform(0.0, d_min / 2.0),
+    );
+    let t_cam_target = SE3::from_parts(rot, t);
+    let k_inv = k
+        .try_inverse()
+        .expect("the scene's K has positive focal lengths");
+    let [w, h] = resolution.map(f64::from);
+    let mut endpoint = || {
+        let px = Vector2::new(rng.uniform(0.0, w), rng.uniform(0.0, h));
+        let d = rng.uniform(d_min, d_max);
+        (px, t_cam_target.inverse_act(&(k_inv * px.push(1.0) * d)))
+    };
+    let mut model = Vec::with_capacity(num_lines);
+    let mut endpoints_px = Vec::with_capacity(num_lines);
+    for _ in 0..num_lines {
+        let (pa, a) = endpoint();
+        let (pb, b) = endpoint();
+        model.push([a, b]);
+        endpoints_px.push([pa, pb]);
+    }
+    LineScene {
+        k: *k,
+        t_cam_target,
+        model,
+        endpoints_px,
     }
 }
 
