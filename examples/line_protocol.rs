@@ -73,12 +73,17 @@
 //!   2.18 % — PASS at every σ: 1.9–2.3× below the goal in rotation, 1.11–1.24× in
 //!   translation;
 //! - the same under **Gaussian σ**: non-planar 0.32° / 1.01° / 1.67°, 0.92 % / 2.70 % /
-//!   4.52 %; planar 0.44° / 1.40° / 2.33°, 1.48 % / 4.78 % / 7.19 % — FAIL, with `z_f` ≈
-//!   0.56–0.71: the errors match the covariance, so this is the Cramér–Rao limit of one view
-//!   with `K` unknown at this field of view (42°×25°), not a weakness of the solver;
+//!   4.52 %; planar 0.44° / 1.40° / 2.33°, 1.48 % / 4.78 % / 7.19 % — FAIL at every σ > 0.
+//!   `z_f` ≈ 0.56–0.71: the focal errors match the covariance, the one-view limit with `K`
+//!   unknown at this field of view (42°×25°). For one planar view the BA does not improve on
+//!   the linear start (rotation 0.86° → 0.94° at σ = 2 px): its 8 parameters equal the
+//!   homography's 8 degrees of freedom, so it can only re-fit the homography, and its Huber
+//!   loss costs efficiency (plain least squares: 0.82°, 300 trials);
 //! - **the seed's own camera and depths**: 0.066° / 0.197° / 0.340° (7–8× below the seed's
-//!   rotation curve), 0.59 % / 1.75 % / 2.84 % (0.57–0.59× its translation curve, whose
-//!   "up to 5 %" the summary does not split by variant);
+//!   rotation curve), 0.59 % / 1.75 % / 2.84 % — 0.57–0.59× its translation curve, FAIL
+//!   against half of it at every σ > 0. Both methods fit the same endpoint-to-line
+//!   distances, so on the seed's own data rigcal cannot be expected to halve the seed's
+//!   error; the summary's single curve ("up to 5 %") does not say which variant it is;
 //! - with `K` known both variants are 3.4–19× below the seed's curve at Gaussian σ; three
 //!   non-planar views are within half of it at every Gaussian σ (σ = 5 px: 1.05°, 2.35 %).
 
@@ -383,7 +388,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             Tilted,
             Issue,
             UniformPaper,
-            "planar (1-view IAC, pp assumed = image centre = truth; BA holds cx, cy), the seed's noise (uniform [0, sigma] per coordinate)",
+            "planar (1-view IAC, or the focal sweep where its conic is indefinite; pp assumed = image centre = truth; BA holds cx, cy), the seed's noise (uniform [0, sigma] per coordinate)",
             true,
             Verdict::Scored,
         ),
@@ -479,8 +484,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "LECalib protocol: 1 view, {LINES} lines, {}x{}, f = {FOCAL_PX} px, target 1-3 m (unless a variant says otherwise), {trials} trials per sigma; medians",
         RESOLUTION[0], RESOLUTION[1]
     );
-    let mut scored_pass = true;
-    let mut gaussian_pass = true;
+    // Per variant, the σ whose row failed.
+    let mut failed: Vec<Vec<f64>> = vec![Vec::new(); variants.len()];
     for (v, variant) in variants.iter().enumerate() {
         println!("\n{}", variant.name);
         println!(
@@ -516,10 +521,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 (0.5 * seed_rot, 0.5 * seed_tr)
             };
             let pass = row.failures == 0 && row.ba[0] <= goal_rot && row.ba[1] <= goal_tr;
-            match variant.verdict {
-                Verdict::Scored => scored_pass &= pass,
-                Verdict::Gaussian => gaussian_pass &= pass,
-                Verdict::None => {}
+            if !pass {
+                failed[v].push(sigma);
             }
             println!(
                 "{sigma:>5.1} {:>4} | {:>8.4} {:>8.4} | {:>8.4} {:>8.4} | {:>8.4} {:>8.4} | {:>7.3} {:>7.3} | {:>5.2} | {seed_rot:>6.3} {seed_tr:>6.2} | {goal_rot:>6.3} {goal_tr:>6.2} | {}",
@@ -537,20 +540,31 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
         }
     }
-    let verdict = |pass| {
-        if pass {
-            "every σ PASS (at most half the seed's error after refinement)"
+    let verdict = |v: usize| {
+        if failed[v].is_empty() {
+            "PASS at every σ".to_string()
         } else {
-            "some σ FAIL"
+            let list: Vec<String> = failed[v].iter().map(|s| format!("{s}")).collect();
+            format!("FAIL at σ = {} px", list.join(", "))
         }
     };
-    println!(
-        "\nscored, at the seed's noise model (non-planar paper generator; planar, pp known): {}",
-        verdict(scored_pass)
-    );
-    println!(
-        "reported, the same two under Gaussian sigma (3.5x the seed's noise standard deviation): {}",
-        verdict(gaussian_pass)
-    );
+    for (title, kind) in [
+        (
+            "scored, at the seed's noise model (uniform [0, sigma]); goal: at most half the seed's error after refinement",
+            Verdict::Scored,
+        ),
+        (
+            "reported, the scored variants under Gaussian sigma (3.5x the seed's noise standard deviation)",
+            Verdict::Gaussian,
+        ),
+        ("shown for comparison", Verdict::None),
+    ] {
+        println!("\n{title}:");
+        for (v, variant) in variants.iter().enumerate() {
+            if variant.verdict == kind {
+                println!("  {}: {}", variant.name, verdict(v));
+            }
+        }
+    }
     Ok(())
 }

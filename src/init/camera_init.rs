@@ -3,7 +3,11 @@
 //!
 //! 1. **K.** Planar targets: a line homography per view ([`homography_from_lines`]), then
 //!    the image of the absolute conic over all usable views ([`intrinsics_from_homographies`]:
-//!    zero skew; with a single view the principal point is assumed at the image centre).
+//!    zero skew; with a single view, or several whose zero-skew conic comes out indefinite,
+//!    the principal point is assumed at the image centre, then square pixels too). A single
+//!    view whose conic still comes out indefinite or rank-deficient gets `f` from a sweep of
+//!    its line fit ([`focal_from_line_sweep`]: square pixels, principal point at the centre),
+//!    or an error when the fit does not bound `f`.
 //!    Non-planar targets: the 3×4 DLT of every view with ≥ 6 lines ([`projection_from_lines`]),
 //!    each `K` taken apart, and the per-coordinate median of `fx, fy, cx, cy` over the views
 //!    (robust to one bad view). The skew of the DLT's `K` is dropped (the models have none).
@@ -244,7 +248,13 @@ fn linear_k(
                 },
             ),
             // One view that noise made indefinite: the best focal length of the line fit.
-            Err(LineInitError::NoIntrinsics(iac)) if hs.len() == 1 => {
+            Err(e @ (LineInitError::NoIntrinsics(_) | LineInitError::Degenerate { .. }))
+                if hs.len() == 1 =>
+            {
+                let iac = match e {
+                    LineInitError::NoIntrinsics(why) => why,
+                    other => other.to_string(),
+                };
                 let sweep = focal_from_line_sweep(homography_views[0], resolution).map_err(
                     |e| match e {
                         LineInitError::NoIntrinsics(sweep) => {
@@ -356,7 +366,8 @@ fn set_k(params: &mut DVector<f64>, k: &Matrix3<f64>) {
 /// line lies in the target's `z = 0` plane; `resolution = [width, height]`.
 ///
 /// Errors when no view gives intrinsics: the error of the first view that failed (e.g.
-/// [`LineInitError::TooFewLines`] with how many lines it had), or the IAC's error.
+/// [`LineInitError::TooFewLines`] with how many lines it had), the IAC's error, or, for a
+/// single planar view, the IAC's and the focal sweep's reasons together.
 pub fn init_camera(
     views: &[Vec<LineObservation>],
     planar: bool,

@@ -9,18 +9,24 @@
 //! the one under which the posed model lines fit the observed points best. Under the same
 //! assumptions (square pixels, principal point at the image centre) this module finds it by
 //! sweeping `f` over [`SWEEP_CANDIDATES`] log-spaced values spanning a horizontal field of
-//! view of [`SWEEP_FOV_DEG`], posing the view at each ([`pose_from_lines`]) and keeping the
-//! smallest line RMS, then narrowing the bracket around it by golden-section search.
+//! view of [`SWEEP_FOV_DEG`], posing the view at each (the view's one line homography taken
+//! apart with that `K`, then [`refine_pose`]) and keeping the smallest line RMS, then
+//! narrowing the bracket around it by golden-section search.
 //!
 //! When the fit does not worsen by 3σ (χ² rising by 9, the noise estimated from the best
 //! fit) towards both ends of the sweep, the view does not bound `f`: that is an error, not a
-//! guess. An interior minimum is a starting point for the bundle adjustment, whose
+//! guess. The test is approximate: each pose is refined on the distances of the projected
+//! model endpoints to the observed line, and scored on the distances of the observed points
+//! to the projected model line (the bundle adjustment's residual); with two points per line
+//! the two differ by the lines' fit, not in kind. Focal lengths at which the view cannot be
+//! posed are left out, and the test uses the widest and narrowest that can. An interior minimum is a starting point for the bundle adjustment, whose
 //! covariance and weak-intrinsics check say how well the view determines `f`.
 
 use nalgebra::Matrix3;
 
 use super::camera_init::line_rms_px;
-use super::pose_from_lines::pose_from_lines;
+use super::line_homography::{homography_from_lines, pose_from_homography};
+use super::pose_from_lines::refine_pose;
 use super::{LineInitError, LineObservation};
 
 /// Log-spaced focal lengths tried by [`focal_from_line_sweep`].
@@ -37,7 +43,7 @@ const BOUND_CHI2: f64 = 9.0;
 const MIN_NOISE_PX: f64 = 1e-6;
 
 /// Golden-section steps narrowing the bracket around the best candidate (each shrinks it by
-/// 0.618; 30 steps take the bracket's ratio from 1.17 to below 1 + 1e-7).
+/// 0.618; 30 steps take the bracket's ratio of focal lengths from 1.23 to 1 + 1.1e-7).
 const GOLDEN_STEPS: usize = 30;
 
 /// The focal length found by [`focal_from_line_sweep`].
@@ -55,60 +61,59 @@ pub struct FocalSweep {
 /// planar view minimising the RMS distance of its observed points to its posed model lines
 /// (see the module docs). `resolution = [width, height]` (px).
 ///
-/// Errors when no candidate can be posed, or when the fit does not worsen by 3σ towards both
-/// ends of the sweep (the view does not bound the focal length).
+/// Errors when the view has no line homography, when no candidate can be posed, or when the
+/// fit does not worsen by 3σ towards both ends of the posable sweep (the view does not bound
+/// the focal length).
 pub fn focal_from_line_sweep(
     obs: &[LineObservation],
     resolution: [u32; 2],
 ) -> Result<FocalSweep, LineInitError> {
-    let (w, h) = (f64::from(resolution[0]), f64::from(resolution[1]));
-    let (cx, cy) = ((w - 1.0) / 2.0, (h - 1.0) / 2.0);
+    let [width, height] = resolution.map(f64::from);
+    let (cx, cy) = ((width - 1.0) / 2.0, (height - 1.0) / 2.0);
     let k_of = |f: f64| Matrix3::new(f, 0.0, cx, 0.0, f, cy, 0.0, 0.0, 1.0);
+    let h = homography_from_lines(obs)?;
     let mut evaluations = 0usize;
     let mut rms_at = |log_f: f64| -> f64 {
         evaluations += 1;
         let k = k_of(log_f.exp());
-        pose_from_lines(&k, obs, true)
-            .map(|t| line_rms_px(&k, obs, &t))
+        pose_from_homography(&k, &h)
+            .map(|start| line_rms_px(&k, obs, &refine_pose(&k, obs, &start)))
             .ok()
             .filter(|r| r.is_finite())
             .unwrap_or(f64::INFINITY)
     };
-    let focal = |fov_deg: f64| (w / 2.0) / (fov_deg.to_radians() / 2.0).tan();
+    let focal = |fov_deg: f64| (width / 2.0) / (fov_deg.to_radians() / 2.0).tan();
     let [lo, hi] = SWEEP_FOV_DEG.map(|fov| focal(fov).ln());
     let step = (hi - lo) / (SWEEP_CANDIDATES - 1) as f64;
     let grid: Vec<f64> = (0..SWEEP_CANDIDATES)
         .map(|i| rms_at(lo + step * i as f64))
         .collect();
-    let (best, best_rms) = grid
-        .iter()
-        .copied()
-        .enumerate()
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .expect("the sweep has SWEEP_CANDIDATES > 0 candidates");
-    if !best_rms.is_finite() {
+    let sweep = format!("{:.0}-{:.0} px", lo.exp(), hi.exp());
+    let posed: Vec<usize> = (0..grid.len()).filter(|&i| grid[i].is_finite()).collect();
+    let (Some(&first), Some(&last)) = (posed.first(), posed.last()) else {
         return Err(LineInitError::NoIntrinsics(format!(
-            "one planar view: the image of the absolute conic is not positive definite and no focal length of the sweep ({:.0}-{:.0} px) poses the view",
-            lo.exp(),
-            hi.exp()
+            "one planar view: no focal length of a sweep over {sweep} poses the view"
         )));
-    }
-    // Bounded: the fit at both ends of the sweep is worse than the best by more than
-    // `BOUND_CHI2`, with the noise estimated from the best fit's residual.
+    };
+    let (best, best_rms) = posed
+        .iter()
+        .map(|&i| (i, grid[i]))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("posed is not empty");
+    // Bounded: the fit at the widest and the narrowest posable focal length is worse than
+    // the best by at least `BOUND_CHI2`, with the noise estimated from the best fit.
     let points: usize = obs.iter().map(|o| o.points.len()).sum();
     let dof = points.saturating_sub(7).max(1) as f64;
     let noise_var = (points as f64 * best_rms * best_rms / dof).max(MIN_NOISE_PX * MIN_NOISE_PX);
     let rise = |rms: f64| points as f64 * (rms * rms - best_rms * best_rms) / noise_var;
-    let bounded = |rms: f64| !rms.is_finite() || rise(rms) >= BOUND_CHI2;
-    if !(bounded(grid[0]) && bounded(grid[SWEEP_CANDIDATES - 1])) {
+    if !(rise(grid[first]) >= BOUND_CHI2 && rise(grid[last]) >= BOUND_CHI2) {
         return Err(LineInitError::NoIntrinsics(format!(
-            "one planar view: the image of the absolute conic is not positive definite, and the line RMS over a focal sweep of {:.0}-{:.0} px (best {best_rms:.3} px at f = {:.0} px) does not rise by 3σ towards both ends: too little perspective to bound the focal length",
-            lo.exp(),
-            hi.exp(),
+            "one planar view: the line RMS over a focal sweep of {sweep} (best {best_rms:.3} px at f = {:.0} px) does not rise by 3σ towards both ends: too little perspective to bound the focal length",
             (lo + step * best as f64).exp(),
         )));
     }
-    // Golden-section search on [best − 1, best + 1] (log f).
+    // Golden-section search on [best − 1, best + 1] (log f). The rise at `first` and `last`
+    // is positive, so `first < best < last`: both neighbours exist.
     let ratio = (5f64.sqrt() - 1.0) / 2.0;
     let (mut a, mut b) = (lo + step * (best - 1) as f64, lo + step * (best + 1) as f64);
     let mut x1 = b - ratio * (b - a);

@@ -17,8 +17,9 @@
 //! and maps the assumed principal point to 0.
 //!
 //! From `B = μ K⁻ᵀK⁻¹` with zero skew: `c_x = −B₁₃/B₁₁`, `c_y = −B₂₃/B₂₂`,
-//! `μ = B₃₃ − B₁₃²/B₁₁ − B₂₃²/B₂₂`, `f_x = √(μ/B₁₁)`, `f_y = √(μ/B₂₂)`. A non-positive
-//! `μ/B₁₁` or `μ/B₂₂` (too little perspective, e.g. every view fronto-parallel) is an error.
+//! `μ = B₃₃ − B₁₃²/B₁₁ − B₂₃²/B₂₂`, `f_x = √(μ/B₁₁)`, `f_y = √(μ/B₂₂)`. When every model
+//! gives a non-positive `μ/B₁₁` or `μ/B₂₂` (too little perspective, e.g. every view
+//! fronto-parallel) or is rank-deficient, the first model's error is returned.
 
 use nalgebra::{DMatrix, Matrix3};
 
@@ -67,6 +68,10 @@ pub struct IacEstimate {
 /// A null-space ratio below this means the views do not determine `B`.
 const DEGENERACY_RATIO: f64 = 1e-9;
 
+/// An equation whose coefficients have a norm below this is treated as vanished (the
+/// homographies are normalised to unit norm, and rounding leaves about 1e-16).
+const VANISHED_ROW: f64 = 1e-12;
+
 /// `v_ij` with `h_iᵀ B h_j = v_ijᵀ (B₁₁, B₁₂, B₂₂, B₁₃, B₂₃, B₃₃)`.
 fn v(h: &Matrix3<f64>, i: usize, j: usize) -> [f64; 6] {
     let (hi, hj) = (h.column(i), h.column(j));
@@ -99,10 +104,14 @@ fn solve_iac(hn: &[Matrix3<f64>], model: IacModel) -> Result<Matrix3<f64>, LineI
                 .iter()
                 .map(|u| u.iter().map(|&c| row[c]).sum())
                 .collect();
+            // Rows are scaled to unit norm so that views weigh alike; a row that vanished
+            // (a view tilted about an image axis leaves `h₁ᵀ B h₂ = 0` for every diagonal
+            // `B`) stays zero instead of blowing its rounding up to an equation.
             let norm = coef.iter().map(|c| c * c).sum::<f64>().sqrt();
-            let norm = if norm > 0.0 { norm } else { 1.0 };
-            for (k, c) in coef.iter().enumerate() {
-                a[(2 * view + e, k)] = c / norm;
+            if norm > VANISHED_ROW {
+                for (k, c) in coef.iter().enumerate() {
+                    a[(2 * view + e, k)] = c / norm;
+                }
             }
         }
     }
@@ -209,8 +218,8 @@ pub fn intrinsics_from_homographies(
                 solved = Some((model, kn));
                 break;
             }
-            // Degenerate views stay degenerate under any assumption.
-            Err(e @ LineInitError::Degenerate { .. }) => return Err(e),
+            // Indefinite or rank-deficient (a view tilted about an image axis leaves the
+            // centred two-focal model one equation short): the next model may still solve.
             Err(e) => {
                 first_error.get_or_insert(e);
             }
@@ -288,5 +297,22 @@ mod tests {
             assert!((est.k[(i, i)] - f).abs() < 0.1 * f, "{}", est.k);
         }
         assert_eq!((est.k[(0, 2)], est.k[(1, 2)]), (639.5, 359.5));
+    }
+
+    #[test]
+    fn a_view_tilted_about_an_image_axis_falls_back_to_square_pixels() {
+        // Tilted about x only: h₁ᵀ B h₂ vanishes for every diagonal B, so the centred
+        // two-focal model is one equation short; square pixels solve it exactly.
+        let mut rng = SplitMix64(22);
+        let tilted = crate::geometry::SE3::from_parts(
+            crate::geometry::SO3::exp(&(nalgebra::Vector3::x() * 30f64.to_radians())),
+            nalgebra::Vector3::new(0.0, 0.0, 2.0),
+        );
+        let scene =
+            crate::testing::line_scene::random_view_at(&mut rng, &k_true(), true, 25, &tilted);
+        let h = homography_from_lines(&scene.observe(0.0, &mut rng)).expect("planar");
+        let est = intrinsics_from_homographies(&[h], RESOLUTION).expect("square pixels solve it");
+        assert_eq!(est.model, IacModel::CentredSquarePixels);
+        assert!((est.k - k_true()).norm() < 1e-6, "{}", est.k);
     }
 }

@@ -453,21 +453,26 @@ fn one_planar_view_with_an_indefinite_conic_gets_its_focal_length_from_the_sweep
     }
     let text = refined.warnings.first().expect("a weak-intrinsics warning");
     assert!(
-        text.contains("weakly observed (σ fx = ") && text.contains("σ fy = "),
+        text.contains("weakly observed (σ fx = ")
+            && text.contains("σ fy = ")
+            && text.contains("px of image displacement"),
         "{text}"
     );
 }
 
 #[test]
-fn one_planar_view_the_sweep_cannot_bound_is_an_error_that_says_both_whys() {
-    // Seed 670: the line RMS is smallest at the sweep's widest field of view.
-    let obs = noisy_planar_view(670);
+fn one_fronto_parallel_view_is_an_error_that_says_why_the_conic_and_the_sweep_failed() {
+    // Facing the camera, every focal length fits the lines exactly: nothing bounds f.
+    let mut rng = SplitMix64(670);
+    let facing = SE3::from_parts(SO3::exp(&Vector3::zeros()), Vector3::new(0.0, 0.0, 2.0));
+    let obs = random_view_at(&mut rng, &k_true(), true, 25, &facing).observe(0.0, &mut rng);
     let err = init_camera(&[obs], true, RESOLUTION, CameraModelKind::PinholeNone)
         .expect_err("f is not bounded");
     let msg = err.to_string();
     assert!(
-        msg.contains("not positive definite (μ =")
-            && msg.contains("focal sweep of 56-36666 px")
+        msg.contains("image of the absolute conic")
+            && msg.contains("focal sweep of")
+            && msg.contains("does not rise by 3σ")
             && msg.contains("too little perspective to bound the focal length"),
         "{msg}"
     );
@@ -514,10 +519,12 @@ fn median(mut v: Vec<f64>) -> f64 {
 fn the_seed_protocol_at_the_seed_noise_is_within_half_the_seed_errors() {
     // Issue 7, accuracy 1: half of the seed's errors (0.05° + 0.49°·b and 1 %·b, its ranges
     // interpolated) after refinement. `cargo run --release --example line_protocol` prints
-    // the whole table over 1000 trials; here 150 per cell.
+    // the whole table; here as there 1000 trials per cell. Over 8 other seeds the planar
+    // translation medians spread by ±6–7 % and stay 1.10× or more below the goal; with 300
+    // trials one cell of this seed sat 4 % above it, so fewer trials do not make a test.
     for planar in [false, true] {
         for (i, b) in [1.0, 3.0, 5.0].into_iter().enumerate() {
-            let [rot, tr] = seed_protocol_medians(planar, b, 150, 0x5EED_0000 + i as u64);
+            let [rot, tr] = seed_protocol_medians(planar, b, 1000, 0x5EED_0000 + i as u64);
             let (goal_rot, goal_tr) = (0.5 * (0.05 + 0.49 * b), 0.5 * b);
             assert!(
                 rot <= goal_rot && tr <= goal_tr,
