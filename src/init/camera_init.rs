@@ -48,9 +48,9 @@ pub enum IntrinsicsMethod {
         /// Views used.
         views: usize,
     },
-    /// One planar view whose image of the absolute conic was not positive definite: square
-    /// pixels and the principal point at the image centre assumed, `f` from a sweep of the
-    /// line RMS ([`focal_from_line_sweep`]).
+    /// One planar view whose image of the absolute conic was indefinite or undetermined:
+    /// square pixels and the principal point at the image centre assumed, `f` from a sweep of
+    /// the line RMS ([`focal_from_line_sweep`]).
     FocalSweep {
         /// Line RMS (px) at the chosen focal length.
         rms_px: f64,
@@ -247,7 +247,8 @@ fn linear_k(
                     views: est.views,
                 },
             ),
-            // One view that noise made indefinite: the best focal length of the line fit.
+            // One view whose conic is indefinite or undetermined: the best focal length of
+            // the line fit.
             Err(e @ (LineInitError::NoIntrinsics(_) | LineInitError::Degenerate { .. }))
                 if hs.len() == 1 =>
             {

@@ -153,19 +153,21 @@ mod tests {
     use crate::testing::line_scene::{FOCAL_PX, RESOLUTION, k_true, random_view_at};
     use nalgebra::Vector3;
 
-    fn tilted(deg: f64) -> SE3 {
-        SE3::from_parts(
-            SO3::exp(&(Vector3::new(0.6, 0.8, 0.0) * deg.to_radians())),
+    /// The sweep of one view of 25 lines on a target 2 m away, tilted by `tilt_deg`, under
+    /// `sigma_px` of noise.
+    fn sweep(seed: u64, tilt_deg: f64, sigma_px: f64) -> Result<FocalSweep, LineInitError> {
+        let tilted = SE3::from_parts(
+            SO3::exp(&(Vector3::new(0.6, 0.8, 0.0) * tilt_deg.to_radians())),
             Vector3::new(0.0, 0.0, 2.0),
-        )
+        );
+        let mut rng = SplitMix64(seed);
+        let scene = random_view_at(&mut rng, &k_true(), true, 25, &tilted);
+        focal_from_line_sweep(&scene.observe(sigma_px, &mut rng), RESOLUTION)
     }
 
     #[test]
     fn the_sweep_finds_the_true_focal_length_of_a_noise_free_tilted_view() {
-        let mut rng = SplitMix64(41);
-        let scene = random_view_at(&mut rng, &k_true(), true, 25, &tilted(30.0));
-        let obs = scene.observe(0.0, &mut rng);
-        let sweep = focal_from_line_sweep(&obs, RESOLUTION).unwrap();
+        let sweep = sweep(41, 30.0, 0.0).unwrap();
         let f = sweep.k[(0, 0)];
         assert!((f - FOCAL_PX).abs() < 1e-3 * FOCAL_PX, "f = {f}");
         assert_eq!(sweep.k[(1, 1)], f);
@@ -177,10 +179,7 @@ mod tests {
     #[test]
     fn a_noisy_weakly_tilted_view_gets_a_focal_length_near_the_truth() {
         // 20° of tilt under 2 px of noise: the sweep brackets f within 20 %.
-        let mut rng = SplitMix64(42);
-        let scene = random_view_at(&mut rng, &k_true(), true, 25, &tilted(20.0));
-        let obs = scene.observe(2.0, &mut rng);
-        let sweep = focal_from_line_sweep(&obs, RESOLUTION).unwrap();
+        let sweep = sweep(42, 20.0, 2.0).unwrap();
         let f = sweep.k[(0, 0)];
         assert!((f - FOCAL_PX).abs() < 0.2 * FOCAL_PX, "f = {f}");
         assert!(sweep.rms_px < 2.5, "rms {}", sweep.rms_px);
@@ -188,11 +187,7 @@ mod tests {
 
     #[test]
     fn a_fronto_parallel_view_does_not_bound_the_focal_length() {
-        let mut rng = SplitMix64(43);
-        let scene = random_view_at(&mut rng, &k_true(), true, 25, &tilted(0.0));
-        let obs = scene.observe(0.0, &mut rng);
-        let err = focal_from_line_sweep(&obs, RESOLUTION).unwrap_err();
-        let msg = err.to_string();
+        let msg = sweep(43, 0.0, 0.0).unwrap_err().to_string();
         assert!(
             msg.contains("does not rise by 3σ") && msg.contains("too little perspective"),
             "{msg}"

@@ -11,7 +11,8 @@
 //! With **1 view** the principal point is assumed at the image centre
 //! `((w − 1)/2, (h − 1)/2)` (LECalib's "cx, cy fixed or known"), leaving `(B₁₁, B₂₂, B₃₃)`;
 //! when noise makes that conic indefinite, square pixels are assumed too (`B₁₁ = B₂₂`).
-//! Several views whose zero-skew conic comes out indefinite fall back the same way.
+//! Several views whose zero-skew conic comes out indefinite or undetermined (views of one
+//! orientation) fall back the same way.
 //! [`IacModel`] reports which assumption was used. Before solving, homographies are
 //! normalised by `N` (image centre to the origin, scale `(w + h)/2`), which keeps zero skew
 //! and maps the assumed principal point to 0.
@@ -32,11 +33,12 @@ pub enum IacModel {
     /// Zero skew (≥ 2 views): `fx, fy, cx, cy` estimated.
     ZeroSkew,
     /// Zero skew and the principal point at the image centre (1 view, or several views whose
-    /// [`IacModel::ZeroSkew`] conic was not positive definite): `fx, fy` estimated, `cx, cy`
-    /// assumed.
+    /// [`IacModel::ZeroSkew`] conic was indefinite or undetermined): `fx, fy` estimated,
+    /// `cx, cy` assumed.
     CentredPrincipalPoint,
     /// When [`IacModel::CentredPrincipalPoint`] gives no positive-definite conic either (noise
-    /// on weakly tilted views): also square pixels, `fx = fy` estimated.
+    /// on weakly tilted views, or a view tilted about an image axis): also square pixels,
+    /// `fx = fy` estimated.
     CentredSquarePixels,
 }
 
@@ -45,10 +47,10 @@ impl std::fmt::Display for IacModel {
         match self {
             IacModel::ZeroSkew => f.write_str("zero skew; fx, fy, cx, cy estimated"),
             IacModel::CentredPrincipalPoint => f.write_str(
-                "zero skew and the principal point ASSUMED at the image centre (one view, or the zero-skew solution was not positive definite); fx, fy estimated",
+                "zero skew and the principal point ASSUMED at the image centre (one view, or the zero-skew solution was indefinite or undetermined); fx, fy estimated",
             ),
             IacModel::CentredSquarePixels => f.write_str(
-                "zero skew, principal point at the image centre and square pixels ASSUMED (the two-focal solution was not positive definite); f estimated",
+                "zero skew, principal point at the image centre and square pixels ASSUMED (the two-focal solution was indefinite or undetermined); f estimated",
             ),
         }
     }
@@ -197,7 +199,7 @@ pub fn intrinsics_from_homographies(
         ));
     }
     // The most general model the views support first; an indefinite conic (noise outweighing
-    // the perspective) falls back to the next, more assuming one.
+    // the perspective) or an undetermined one falls back to the next, more assuming one.
     let models: &[IacModel] = if hn.len() >= 2 {
         &[
             IacModel::ZeroSkew,

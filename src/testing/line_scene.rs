@@ -56,32 +56,24 @@ impl LineScene {
     /// The observations with independent `N(0, sigma_px²)` noise on each endpoint
     /// coordinate.
     pub fn observe(&self, sigma_px: f64, rng: &mut SplitMix64) -> Vec<LineObservation> {
-        self.model
-            .iter()
-            .zip(&self.endpoints_px)
-            .map(|(m, e)| {
-                let points = e
-                    .iter()
-                    .map(|p| p + Vector2::new(rng.normal(), rng.normal()) * sigma_px)
-                    .collect();
-                LineObservation { model: *m, points }
-            })
-            .collect()
+        self.observe_with(|| Vector2::new(rng.normal(), rng.normal()) * sigma_px)
     }
 
     /// The observations with the seed paper's noise (LECalib's `gendata_both.m`,
     /// `b·rand(2, n)`): each endpoint coordinate plus an independent draw uniform in
     /// `[0, b_px]` (mean `b/2`, standard deviation `b/√12 ≈ 0.29 b`).
     pub fn observe_uniform(&self, b_px: f64, rng: &mut SplitMix64) -> Vec<LineObservation> {
+        self.observe_with(|| Vector2::new(rng.uniform(0.0, 1.0), rng.uniform(0.0, 1.0)) * b_px)
+    }
+
+    /// The endpoints, each plus one draw of `noise`, line by line.
+    fn observe_with(&self, mut noise: impl FnMut() -> Vector2<f64>) -> Vec<LineObservation> {
         self.model
             .iter()
             .zip(&self.endpoints_px)
-            .map(|(m, e)| {
-                let points = e
-                    .iter()
-                    .map(|p| p + Vector2::new(rng.uniform(0.0, 1.0), rng.uniform(0.0, 1.0)) * b_px)
-                    .collect();
-                LineObservation { model: *m, points }
+            .map(|(m, e)| LineObservation {
+                model: *m,
+                points: e.iter().map(|p| p + noise()).collect(),
             })
             .collect()
     }
